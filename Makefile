@@ -1,0 +1,42 @@
+# ctrl-bench developer targets. `make install` builds .venv/; everything else uses it.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: install test lint bench reproduce tables demo clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	# torch first, pinned: its CPU build; anything unpinned pulls a multi-GB CUDA build.
+	$(BIN)/pip install torch==2.13.0
+	$(BIN)/pip install -e '.[dev]'
+	touch $(STAMP)
+
+test: install
+	$(BIN)/python -m pytest
+
+lint: install
+	$(BIN)/ruff check ctrl_bench tests bench results
+	$(BIN)/ruff format --check ctrl_bench tests bench results
+
+bench: install
+	$(BIN)/python bench/bench_engines.py
+
+# Full-scale Tables 5.1-5.4 (S=10, E=10000, N=400, every row): train, pack into results/tabular/.
+reproduce: install
+	bash results/reproduce_tabular.sh
+
+# Rebuild Tables 5.1-5.4 and Figures 5.6-5.7 from the runs committed in results/tabular/runs/.
+tables: install
+	bash results/build_tabular.sh
+
+# A small but real experiment (about a minute): QL, CTQL, pCTQL; prints Table 5.1.
+demo: install
+	$(BIN)/ctrl-bench run experiment=demo out=runs/demo
+	$(BIN)/ctrl-bench table 5.1 --runs runs/demo --paper
+
+clean:
+	rm -rf runs multirun .pytest_cache .ruff_cache

@@ -1,0 +1,33 @@
+# ctrl-bench: the primary config. Every key here can be set on the command line:
+#   ctrl-bench run env=pendulum algo=ctql omega=0.01 sessions=4 episodes=500 out=runs/demo
+defaults:
+  - env: pendulum
+  - algo: ql
+  - tutor: ${env}          # each env has its own tutor; override with tutor=NAME
+  - _self_
+  - optional experiment: null
+  - optional row: null     # one row of a thesis table (algo + omega), see conf/row/
+  - override hydra/job_logging: disabled
+  - override hydra/hydra_logging: disabled
+
+omega: 0.01        # pCTQL: probability of the tutor's action g(x), eq. (5.10); unused by the other algos
+sessions: 2        # S: independent sessions, each with its own seed and a fresh Q-table
+episodes: 200      # E: episodes per session
+steps: 400         # N: steps per episode
+seed: 0            # root seed; session seeds are spawned from it
+engine: fast       # fast: compiled numba loop | gym: Python loop around gymnasium's env
+jobs: null         # session processes run in parallel; null = one per CPU core
+out: runs/${now:%Y-%m-%d_%H-%M-%S}   # run directory (the sweep root under -m)
+
+hydra:
+  run:
+    dir: ${out}
+  sweep:
+    dir: ${out}
+    subdir: ${hydra.job.override_dirname}
+  job:
+    chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [out, experiment, sessions, episodes, steps, seed, engine, jobs]
+  output_subdir: .hydra

@@ -1,0 +1,5 @@
+# @package _global_
+# Thesis table row: pCTQL (omega = 0.001).
+defaults:
+  - override /algo: pctql
+omega: 0.001

@@ -1,0 +1,4 @@
+# @package _global_
+# Thesis table row: QL.
+defaults:
+  - override /algo: ql

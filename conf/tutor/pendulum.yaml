@@ -1,0 +1,3 @@
+# Pole-placement tutor on the linearised pendulum, v = -K x projected to the nearest action (5.16).
+name: pole_placement
+K: [5.83, 1.83]        # the gain as printed in 5.4.2 (the printed A matrix is garbled; the gain is used as given)

@@ -1,0 +1,136 @@
+"""Validation of a composed config (a plain dict) and its translation into typed objects.
+
+Every rule names the key, the value and what is allowed, so that the command line can print
+one line and exit with code 2 before any work starts.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+from ctrl_bench.agents import tabular as tab
+from ctrl_bench.runner import ENGINES, RunSpec, TabularAgent
+from ctrl_bench.scenarios.pendulum import REWARDS, Pendulum
+
+
+class ConfigError(ValueError):
+    """A config value that is not allowed; ``str()`` is a one-line message."""
+
+    def __init__(self, key: str, value, allowed: str):
+        self.key, self.value, self.allowed = key, value, allowed
+        super().__init__(f"{key}={_show(value)} is not allowed: {allowed}")
+
+
+def _show(value) -> str:
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool):
+        return str(value).lower()
+    return repr(value) if not isinstance(value, (int, float)) else str(value)
+
+
+def _get(cfg: dict, key: str):
+    node = cfg
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise ConfigError(key, None, "the key is missing")
+        node = node[part]
+    return node
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+def _is_real(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def _int(cfg, key, lo=None, hi=None, optional=False):
+    v = _get(cfg, key)
+    if v is None and optional:
+        return
+    if not _is_int(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise ConfigError(key, v, f"an integer {rng}" + (" or null" if optional else ""))
+
+
+def _real(cfg, key, lo, hi, lo_open=False, hi_open=False):
+    v = _get(cfg, key)
+    ok = _is_real(v)
+    if ok:
+        ok = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+    if not ok:
+        brackets = ("(" if lo_open else "[", ")" if hi_open else "]")
+        raise ConfigError(key, v, f"a number in {brackets[0]}{lo}, {hi}{brackets[1]}")
+
+
+def _choice(cfg, key, allowed):
+    v = _get(cfg, key)
+    if v not in allowed:
+        raise ConfigError(key, v, "one of " + ", ".join(sorted(allowed)))
+
+
+def validate(cfg: dict) -> None:
+    """Raise :class:`ConfigError` for the first key whose value is not allowed."""
+    _choice(cfg, "env.name", {"pendulum"})
+    _choice(cfg, "algo.name", set(tab.RULES))
+    _real(cfg, "omega", 0.0, 1.0)
+    _int(cfg, "sessions", 1)
+    _int(cfg, "episodes", 1)
+    _int(cfg, "steps", 1)
+    _int(cfg, "seed", 0)
+    _choice(cfg, "engine", set(ENGINES))
+    _int(cfg, "jobs", 1, optional=True)
+    out = _get(cfg, "out")
+    if not isinstance(out, str) or not out:
+        raise ConfigError("out", out, "a directory path")
+
+    _real(cfg, "algo.alpha", 0.0, 1.0, lo_open=True)
+    _real(cfg, "algo.gamma", 0.0, 1.0, lo_open=True)
+    _real(cfg, "algo.epsilon", 0.0, 1.0)
+    _real(cfg, "algo.epsilon_c", 0.0, 1.0, hi_open=True)
+    if cfg["algo"]["name"] == "pctql" and cfg["omega"] > 1.0 - cfg["algo"]["epsilon_c"]:
+        eps_c = cfg["algo"]["epsilon_c"]
+        raise ConfigError(
+            "omega", cfg["omega"], f"pCTQL needs omega <= 1 - algo.epsilon_c = {1 - eps_c:g}"
+        )
+
+    _choice(cfg, "env.reward", set(REWARDS))
+    _real(cfg, "env.prize", 0.0, float("inf"))
+    _real(cfg, "env.prize_radius", 0.0, float("inf"), lo_open=True)
+    _real(cfg, "env.goal_radius", 0.0, float("inf"), lo_open=True)
+    _int(cfg, "env.goal_window", 0)  # a window longer than N covers the whole episode
+    _real(cfg, "env.x_max", 0.0, float("inf"), lo_open=True)
+    x0 = _get(cfg, "env.x0")
+    if not (isinstance(x0, (list, tuple)) and len(x0) == 2 and all(map(_is_real, x0))):
+        raise ConfigError("env.x0", x0, "a list of 2 numbers [theta, theta_dot]")
+    K = _get(cfg, "tutor.K")
+    if not (isinstance(K, (list, tuple)) and len(K) == 2 and all(map(_is_real, K))):
+        raise ConfigError("tutor.K", K, "a list of 2 numbers")
+
+
+def build_spec(cfg: dict) -> RunSpec:
+    """Typed run objects from a validated config dict."""
+    validate(cfg)
+    env = {k: v for k, v in cfg["env"].items() if k != "name"}
+    env["x0"] = tuple(float(v) for v in env["x0"])
+    algo = cfg["algo"]
+    return RunSpec(
+        scenario=Pendulum(**env),
+        agent=TabularAgent(
+            name=algo["name"],
+            alpha=float(algo["alpha"]),
+            gamma=float(algo["gamma"]),
+            epsilon=float(algo["epsilon"]),
+            epsilon_c=float(algo["epsilon_c"]),
+            omega=float(cfg["omega"]),
+        ),
+        K=tuple(float(k) for k in cfg["tutor"]["K"]),
+        sessions=cfg["sessions"],
+        episodes=cfg["episodes"],
+        steps=cfg["steps"],
+        seed=cfg["seed"],
+        engine=cfg["engine"],
+        jobs=cfg["jobs"],
+    )

@@ -1,0 +1,339 @@
+"""The inverted pendulum of thesis Sections 3.3.1 and 5.4.2, for the tabular agents.
+
+Everything the thesis says about this testbed lives here: gymnasium's ``Pendulum-v1`` dynamics,
+the non-uniform state and action grids of 3.3.1, the rewards (3.8) and (3.9), the goal condition,
+the fixed initial condition, the pole-placement tutor with its projection (5.16), and the greedy
+rollout the control metrics of Def. 3.2.2 are computed on.
+
+Two engines run a session:
+
+- ``gym``: a Python loop around gymnasium's own ``Pendulum-v1`` (the reference);
+- ``fast``: one numba-compiled loop with the same dynamics, written as gymnasium writes them.
+
+Both call the same compiled pieces: the switching rules and Q-update of
+:mod:`ctrl_bench.agents.tabular`, and :func:`transition` below (discretisation, reward, update,
+goal check). The tabular state is the physical state ``x = [theta, theta_dot]`` with theta
+wrapped to [-pi, pi) and 0 upright, read from ``env.unwrapped.state`` (the float32 observation
+would lose precision).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ctrl_bench.agents import tabular as tab
+
+# Pendulum-v1's constants (gymnasium/envs/classic_control/pendulum.py); the thesis uses its
+# defaults: a rod of l = 1 m, m = 1 kg, I = m l^2 / 3, sampling time 0.05 s.
+G = 10.0
+M = 1.0
+L = 1.0
+DT = 0.05
+MAX_SPEED = 8.0
+MAX_TORQUE = 2.0
+
+REWARDS = {"prize": 0, "gym": 1}  # eq. (3.8), eq. (3.9)
+
+
+# --- grids of Section 3.3.1 -------------------------------------------------------------------
+
+
+def _half_open(a: float, b: float, n: int) -> np.ndarray:
+    """n equally spaced values on (a, b]."""
+    return np.linspace(a, b, n + 1)[1:]
+
+
+def _mirror(negative_half: np.ndarray) -> np.ndarray:
+    """Mirror a grid on [lo, 0] onto [0, -lo]; 0 is shared, so it appears once."""
+    assert negative_half[-1] == 0.0
+    return np.concatenate([negative_half, -negative_half[-2::-1]])
+
+
+def theta_grid() -> np.ndarray:
+    """39 angles: 8 on [-pi, -pi/9], 7 on (-pi/9, -pi/36], 5 on (-pi/36, 0], mirrored."""
+    pi = math.pi
+    neg = np.concatenate(
+        [np.linspace(-pi, -pi / 9, 8), _half_open(-pi / 9, -pi / 36, 7), _half_open(-pi / 36, 0, 5)]
+    )
+    return _mirror(neg)
+
+
+def theta_dot_grid() -> np.ndarray:
+    """37 angular velocities: 10 on [-8, -1], 9 on (-1, 0], mirrored."""
+    return _mirror(np.concatenate([np.linspace(-8, -1, 10), _half_open(-1, 0, 9)]))
+
+
+def action_grid() -> np.ndarray:
+    """25 torques: 9 on [-2, -0.2], 4 on (-0.2, 0], mirrored."""
+    return _mirror(np.concatenate([np.linspace(-2, -0.2, 9), _half_open(-0.2, 0, 4)]))
+
+
+def midpoints(grid: np.ndarray) -> np.ndarray:
+    """Cell boundaries for nearest-value discretisation on a sorted grid."""
+    return 0.5 * (grid[1:] + grid[:-1])
+
+
+# --- compiled pieces shared by both engines ---------------------------------------------------
+
+
+class Params(NamedTuple):
+    """Everything the compiled loops need, as plain numbers and arrays."""
+
+    theta_mid: np.ndarray
+    theta_dot_mid: np.ndarray
+    n_theta_dot: int
+    actions: np.ndarray
+    K: np.ndarray  # tutor gain, v = -K x
+    reward: int  # REWARDS value
+    prize: float  # rho_bar of (5.6)
+    prize_radius: float  # theta of (5.6)
+    goal_radius: float  # ||x_k|| < goal_radius for the goal condition
+    goal_window: int  # N_hat
+    theta0: float
+    theta_dot0: float
+
+
+@njit(cache=True)
+def angle_normalize(th):
+    return ((th + np.pi) % (2 * np.pi)) - np.pi
+
+
+@njit(cache=True)
+def pendulum_step(th, thdot, u):
+    """One step of Pendulum-v1, operation for operation as gymnasium writes it."""
+    u = min(max(u, -MAX_TORQUE), MAX_TORQUE)
+    newthdot = thdot + (3 * G / (2 * L) * np.sin(th) + 3.0 / (M * L**2) * u) * DT
+    newthdot = min(max(newthdot, -MAX_SPEED), MAX_SPEED)
+    newth = th + newthdot * DT
+    return newth, newthdot
+
+
+@njit(cache=True)
+def state_index(x1, x2, p):
+    """Index of the nearest grid point to x = [x1, x2] in the flattened state grid."""
+    i = np.searchsorted(p.theta_mid, x1)
+    j = np.searchsorted(p.theta_dot_mid, x2)
+    return i * p.n_theta_dot + j
+
+
+@njit(cache=True)
+def reward(kind, x1_prev, x2_prev, x1, x2, u, prize, prize_radius):
+    """r(x_k, x_{k-1}, u_{k-1}): eq. (3.8) when kind == 0, eq. (3.9) when kind == 1."""
+    if kind == 0:
+        d_prev = x1_prev * x1_prev + 0.1 * x2_prev * x2_prev
+        d = x1 * x1 + 0.1 * x2 * x2
+        rho = prize if math.sqrt(x1 * x1 + x2 * x2) < prize_radius else 0.0  # eq. (5.6)
+        return d_prev - d + rho
+    return -(x1 * x1) - 0.1 * x2 * x2 - 0.001 * u * u
+
+
+@njit(cache=True)
+def tutor_index(x1, x2, K, actions):
+    """g(x) of eq. (5.16): the action nearest to v = -K x (first one on a tie)."""
+    v = -(K[0] * x1 + K[1] * x2)
+    best = 0
+    best_d = abs(v - actions[0])
+    for a in range(1, actions.shape[0]):
+        d = abs(v - actions[a])
+        if d < best_d:
+            best = a
+            best_d = d
+    return best
+
+
+@njit(cache=True)
+def transition(Q, s, a, x1, x2, nx1, nx2, u, learn, alpha, gamma, p):
+    """Reward, next discrete state and Q-update of one step; the engines' common middle."""
+    r = reward(p.reward, x1, x2, nx1, nx2, u, p.prize, p.prize_radius)
+    s_next = state_index(nx1, nx2, p)
+    if learn:
+        tab.q_update(Q, s, a, r, s_next, alpha, gamma)
+    return r, s_next
+
+
+@njit(cache=True)
+def _in_window(k, steps, goal_window):
+    """Whether state x_k falls in the goal window [N - N_hat, N]."""
+    return k >= steps - goal_window
+
+
+@njit(cache=True)
+def run_episodes_fast(
+    Q, n_episodes, steps, rule, alpha, gamma, epsilon, epsilon_c, beta, p, rng, out, traj
+):
+    """The fast engine: n_episodes episodes of ``steps`` steps, dynamics and learning fused.
+
+    ``out`` is an (n_episodes, 5) array receiving return, length, goal, tutor and random step
+    counts; ``traj`` an (steps + 1, 2) array receiving x_k of the last episode (or empty).
+    """
+    learn = rule == tab.QL or rule == tab.CTQL or rule == tab.PCTQL
+    for e in range(n_episodes):
+        th = p.theta0
+        thd = p.theta_dot0
+        x1 = angle_normalize(th)
+        x2 = thd
+        s = state_index(x1, x2, p)
+        goal = not (_in_window(0, steps, p.goal_window) and math.hypot(x1, x2) >= p.goal_radius)
+        if traj.shape[0] > 0:
+            traj[0, 0] = x1
+            traj[0, 1] = x2
+        ret = 0.0
+        n_tutor = 0
+        n_random = 0
+        for k in range(steps):
+            a, src = tab.select(rule, Q[s], epsilon, epsilon_c, beta, rng)
+            if a == tab.ASK_TUTOR:
+                a = tutor_index(x1, x2, p.K, p.actions)
+            u = p.actions[a]
+            th, thd = pendulum_step(th, thd, u)
+            nx1 = angle_normalize(th)
+            nx2 = thd
+            r, s = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, alpha, gamma, p)
+            ret += r
+            n_tutor += src == tab.SRC_TUTOR
+            n_random += src == tab.SRC_RANDOM
+            if _in_window(k + 1, steps, p.goal_window) and math.hypot(nx1, nx2) >= p.goal_radius:
+                goal = False
+            if traj.shape[0] > 0:
+                traj[k + 1, 0] = nx1
+                traj[k + 1, 1] = nx2
+            x1 = nx1
+            x2 = nx2
+        out[e, 0] = ret
+        out[e, 1] = steps
+        out[e, 2] = goal
+        out[e, 3] = n_tutor
+        out[e, 4] = n_random
+
+
+def run_episodes_gym(
+    env, Q, n_episodes, steps, rule, alpha, gamma, epsilon, epsilon_c, beta, p, rng, out, traj
+):
+    """The gym engine: the same episodes through gymnasium's ``Pendulum-v1``.
+
+    Same arguments as :func:`run_episodes_fast`, plus a ``Pendulum-v1`` env seeded once per
+    session; the per-step algorithm is the same compiled code.
+    """
+    learn = rule in tab.LEARNING_RULES
+    base = env.unwrapped
+    for e in range(n_episodes):
+        env.reset()
+        base.state = np.array([p.theta0, p.theta_dot0], dtype=np.float64)  # fixed x_0
+        th, thd = base.state
+        x1, x2 = float(angle_normalize(th)), float(thd)
+        s = state_index(x1, x2, p)
+        goal = not (_in_window(0, steps, p.goal_window) and math.hypot(x1, x2) >= p.goal_radius)
+        if traj.shape[0] > 0:
+            traj[0] = x1, x2
+        ret, n_tutor, n_random = 0.0, 0, 0
+        for k in range(steps):
+            a, src = tab.select(rule, Q[s], epsilon, epsilon_c, beta, rng)
+            if a == tab.ASK_TUTOR:
+                a = tutor_index(x1, x2, p.K, p.actions)
+            u = float(p.actions[a])
+            env.step(np.array([u], dtype=np.float64))
+            th, thd = base.state
+            nx1, nx2 = float(angle_normalize(th)), float(thd)
+            r, s = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, alpha, gamma, p)
+            ret += r
+            n_tutor += src == tab.SRC_TUTOR
+            n_random += src == tab.SRC_RANDOM
+            if _in_window(k + 1, steps, p.goal_window) and math.hypot(nx1, nx2) >= p.goal_radius:
+                goal = False
+            if traj.shape[0] > 0:
+                traj[k + 1] = nx1, nx2
+            x1, x2 = nx1, nx2
+        out[e] = ret, steps, goal, n_tutor, n_random
+
+
+# --- the tutor and the scenario object ---------------------------------------------------------
+
+
+class PolePlacementTutor:
+    """The pendulum's control tutor of Section 5.4.2: v = -K x, projected onto the action grid.
+
+    K comes from pole placement on the linearised model around the upright position; the thesis
+    prints the resulting gain, K = [5.83, 1.83], and we use it as given (its printed A matrix
+    looks garbled). Like stable-baselines3's ``predict``, calling it maps an observation to an
+    action: here the tabular state ``x = [theta, theta_dot]`` to an index into ``actions``.
+
+    :param K: state-feedback gain (2 values)
+    :param actions: the discrete torques U the output is projected onto, eq. (5.16)
+    """
+
+    def __init__(self, K, actions: np.ndarray):
+        self.K = np.asarray(K, dtype=np.float64)
+        if self.K.shape != (2,):
+            raise ValueError(f"pendulum tutor gain K must have 2 entries, got {list(K)}")
+        self.actions = np.asarray(actions, dtype=np.float64)
+
+    def control(self, x) -> float:
+        """The unprojected feedback v = -K x."""
+        return float(-(self.K @ np.asarray(x, dtype=np.float64)))
+
+    def __call__(self, x) -> int:
+        return int(tutor_index(float(x[0]), float(x[1]), self.K, self.actions))
+
+
+@dataclass(frozen=True)
+class Pendulum:
+    """The tabular pendulum scenario: grids, reward variant, goal, initial state, metrics.
+
+    :param reward: "prize" for eq. (3.8) or "gym" for eq. (3.9)
+    :param prize: rho_bar of the prize function (5.6)
+    :param prize_radius: theta of (5.6): the prize is paid while ||x|| < prize_radius
+    :param goal_radius: the goal neighbourhood: ||x_k|| < goal_radius
+    :param goal_window: N_hat, the goal holds when ||x_k|| < goal_radius on [N - N_hat, N]
+    :param x0: the fixed initial condition [theta, theta_dot] of every episode
+    :param x_max: the normaliser of e_s in Tables 5.3 and 5.4
+    """
+
+    reward: str = "prize"
+    prize: float = 5.0
+    prize_radius: float = 0.05
+    goal_radius: float = 0.6
+    goal_window: int = 100
+    x0: tuple[float, float] = (math.pi, 0.0)
+    x_max: float = math.hypot(math.pi, MAX_SPEED)
+
+    def __post_init__(self):
+        if self.reward not in REWARDS:
+            raise ValueError(f"reward={self.reward!r}: allowed {sorted(REWARDS)}")
+
+    @property
+    def actions(self) -> np.ndarray:
+        return action_grid()
+
+    @property
+    def n_states(self) -> int:
+        return theta_grid().size * theta_dot_grid().size
+
+    def params(self, tutor: PolePlacementTutor) -> Params:
+        return Params(
+            theta_mid=midpoints(theta_grid()),
+            theta_dot_mid=midpoints(theta_dot_grid()),
+            n_theta_dot=theta_dot_grid().size,
+            actions=action_grid(),
+            K=tutor.K,
+            reward=REWARDS[self.reward],
+            prize=float(self.prize),
+            prize_radius=float(self.prize_radius),
+            goal_radius=float(self.goal_radius),
+            goal_window=int(self.goal_window),
+            theta0=float(self.x0[0]),
+            theta_dot0=float(self.x0[1]),
+        )
+
+    def make_tutor(self, K) -> PolePlacementTutor:
+        return PolePlacementTutor(K, self.actions)
+
+    @staticmethod
+    def make_env(steps: int):
+        import gymnasium as gym
+
+        return gym.make("Pendulum-v1", max_episode_steps=steps)

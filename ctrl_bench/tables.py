@@ -1,0 +1,291 @@
+"""Tables 5.1-5.4 from run directories: one row per algorithm and omega, Welch vs the baseline.
+
+Everything is computed from the results files of each run (``config.yaml``, ``episodes.csv``
+or ``episodes.csv.gz``, ``control.csv``), so a table can always be rebuilt without training.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from ctrl_bench import metrics, stats
+
+ALPHA = 0.05  # significance level of the bold marks
+
+
+class TableError(ValueError):
+    """Missing, unreadable or inconsistent results; the message names the file."""
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    title: str
+    kind: str  # "learning" or "control"
+    env: str
+    reward: str
+    algos: tuple[str, ...]
+    baseline: str = "ql"
+
+
+TABLES = {
+    "5.1": TableSpec(
+        "Learning metrics, inverted pendulum, reward (3.8)",
+        "learning",
+        "pendulum",
+        "prize",
+        ("ql", "ctql", "pctql", "tutor", "random"),
+    ),
+    "5.2": TableSpec(
+        "Learning metrics, inverted pendulum, reward (3.9)",
+        "learning",
+        "pendulum",
+        "gym",
+        ("ql", "pctql", "tutor", "random"),
+    ),
+    "5.3": TableSpec(
+        "Control metrics, inverted pendulum, reward (3.8)",
+        "control",
+        "pendulum",
+        "prize",
+        ("ql", "ctql", "pctql", "tutor", "random"),
+    ),
+    "5.4": TableSpec(
+        "Control metrics, inverted pendulum, reward (3.9)",
+        "control",
+        "pendulum",
+        "gym",
+        ("ql", "pctql", "tutor", "random"),
+    ),
+}
+
+# (column, header, decimals)
+METRICS = {
+    "learning": [("E_t", "E_t", 0), ("J_avg", "J_avg", 0), ("J_avg_t", "J_avg,t", 0)],
+    "control": [
+        ("k_s", "k_s", 0),
+        ("e_s_over_xmax", "e_s/x_max (%)", 1),
+        ("J_greedy", "J^pi_g", 0),
+    ],
+}
+LABELS = {"ql": "QL", "ctql": "CTQL", "pctql": "pCTQL", "tutor": "Tutor alone", "random": "Random"}
+ORDER = {"ql": 0, "ctql": 1, "pctql": 2, "tutor": 3, "random": 4}
+
+
+# --- loading -----------------------------------------------------------------------------------
+
+
+@dataclass
+class Run:
+    path: Path
+    config: dict
+    episodes: pd.DataFrame
+    control: pd.DataFrame
+
+
+def _read_csv(path: Path, required: list[str]) -> pd.DataFrame:
+    try:
+        df = pd.read_csv(path)
+    except Exception as e:  # pandas raises many kinds for a damaged file
+        raise TableError(f"{path}: cannot read it ({type(e).__name__}: {e})") from None
+    missing = [c for c in required if c not in df.columns]
+    if missing:
+        raise TableError(f"{path}: missing columns {missing}")
+    return df
+
+
+def load_run(path: Path) -> Run:
+    cfg_path = path / "config.yaml"
+    try:
+        config = yaml.safe_load(cfg_path.read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise TableError(f"{cfg_path}: cannot read it ({e})") from None
+    if not isinstance(config, dict) or "env" not in config or "algo" not in config:
+        raise TableError(f"{cfg_path}: not a ctrl-bench run config")
+    ep_path = path / "episodes.csv"
+    if not ep_path.exists():
+        ep_path = path / "episodes.csv.gz"
+    if not ep_path.exists():
+        raise TableError(f"{path}: no episodes.csv (the run did not finish?)")
+    episodes = _read_csv(ep_path, ["session", "episode", "return", "goal"])
+    if episodes[["return", "goal"]].isna().any().any():
+        raise TableError(f"{ep_path}: empty or non-numeric return/goal cells")
+    for col in ("return", "goal", "episode", "session"):
+        if not pd.api.types.is_numeric_dtype(episodes[col]):
+            raise TableError(f"{ep_path}: column {col!r} is not numeric")
+    control = _read_csv(path / "control.csv", ["session", "k_s", "e_s", "J_greedy"])
+    return Run(path, config, episodes, control)
+
+
+def find_runs(root: Path) -> list[Run]:
+    root = Path(root)
+    if not root.is_dir():
+        raise TableError(f"{root}: no such directory")
+    dirs = sorted({p.parent for p in root.rglob("config.yaml") if ".hydra" not in p.parts})
+    return [load_run(d) for d in dirs]
+
+
+def row_key(config: dict) -> tuple[str, float | None]:
+    algo = config["algo"]["name"]
+    return algo, (float(config["omega"]) if algo == "pctql" else None)
+
+
+def row_label(key: tuple[str, float | None]) -> str:
+    algo, omega = key
+    return LABELS.get(algo, algo) + (f" (ω = {omega:g})" if omega is not None else "")
+
+
+def session_metrics(run: Run) -> pd.DataFrame:
+    """Learning and control metrics of every session of one run."""
+    x_max = float(run.config["env"].get("x_max", 1.0))
+    rows = []
+    ctrl = run.control.set_index("session")
+    for session, ep in run.episodes.sort_values(["session", "episode"]).groupby("session"):
+        row = {"session": int(session), **metrics.learning_metrics(ep["return"], ep["goal"])}
+        if session in ctrl.index:
+            c = ctrl.loc[session]
+            e_s = c["e_s"]
+            row.update(
+                k_s=c["k_s"],
+                e_s=e_s,
+                e_s_over_xmax=100.0 * e_s / x_max if pd.notna(e_s) else None,
+                J_greedy=c["J_greedy"],
+            )
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def collect(spec: TableSpec, runs: list[Run]) -> dict:
+    """Per-row session metrics of the runs that belong to a table, keyed by row."""
+    groups: dict = {}
+    for run in runs:
+        env = run.config["env"]
+        if env.get("name") != spec.env or env.get("reward") != spec.reward:
+            continue
+        key = row_key(run.config)
+        if key[0] not in spec.algos:
+            continue
+        df = session_metrics(run)
+        df["run"] = str(run.path)
+        groups.setdefault(key, []).append(df)
+    return {
+        k: pd.concat(v, ignore_index=True)
+        for k, v in sorted(groups.items(), key=lambda kv: (ORDER.get(kv[0][0], 9), kv[0][1] or 0))
+    }
+
+
+# --- the table ---------------------------------------------------------------------------------
+
+
+def paper_values() -> pd.DataFrame:
+    """The thesis's printed values of Tables 5.1-5.4 (our transcription)."""
+    with resources.files("ctrl_bench").joinpath("data/thesis_tables.csv").open() as f:
+        return pd.read_csv(f, dtype={"table": str})
+
+
+def build(table: str, root: Path) -> pd.DataFrame:
+    """A tidy table: one line per (row, metric) with mean, std, n, p-value and thesis values."""
+    spec = TABLES[table]
+    groups = collect(spec, find_runs(root))
+    if not groups:
+        raise TableError(
+            f"{root}: no runs for Table {table} (env={spec.env}, env.reward={spec.reward}, "
+            f"algo in {', '.join(spec.algos)})"
+        )
+    base = groups.get((spec.baseline, None))
+    paper = paper_values()
+    paper = paper[paper["table"] == table]
+    lines = []
+    for key, df in groups.items():
+        algo, omega = key
+        for col, _header, _dec in METRICS[spec.kind]:
+            values = df.get(col, [])
+            mean, std, n = stats.mean_std(values)
+            p = None
+            if base is not None and key != (spec.baseline, None) and col in base:
+                p = stats.welch_p(values, base[col])
+            pap = paper[(paper["algorithm"] == LABELS.get(algo, algo)) & (paper["metric"] == col)]
+            if omega is None:
+                pap = pap[pap["omega"].isna()]
+            else:
+                pap = pap[np.isclose(pap["omega"].fillna(-1), omega)]
+            lines.append(
+                {
+                    "row": row_label(key),
+                    "algorithm": algo,
+                    "omega": omega,
+                    "metric": col,
+                    "n": n,
+                    "sessions": len(df),
+                    "mean": mean,
+                    "std": std,
+                    "p_value": p,
+                    "significant": p is not None and p < ALPHA,
+                    "thesis_mean": pap["mean"].iloc[0] if len(pap) else None,
+                    "thesis_std": pap["std"].iloc[0] if len(pap) else None,
+                    "thesis_bold": bool(pap["bold"].iloc[0]) if len(pap) else False,
+                }
+            )
+    return pd.DataFrame(lines)
+
+
+def _cell(mean, std, n, sessions, dec, bold, fmt) -> str:
+    if mean is None or (isinstance(mean, float) and np.isnan(mean)):
+        return "N.A."
+    text = f"{mean:.{dec}f}" if std is None or pd.isna(std) else f"{mean:.{dec}f} ± {std:.{dec}f}"
+    if n < sessions:
+        text += f" ({n}/{sessions})"
+    if fmt == "tex":
+        text = text.replace("±", r"$\pm$")
+        return rf"\textbf{{{text}}}" if bold else text
+    return f"**{text}**" if bold else text
+
+
+def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
+    spec = TABLES[table]
+    tidy = build(table, Path(root))
+    if fmt == "csv":
+        return tidy.to_csv(index=False, float_format="%.6g")
+    header = ["Algorithm"]
+    for _col, head, _dec in METRICS[spec.kind]:
+        header.append(head)
+        if paper:
+            header.append(f"{head} (thesis)")
+    rows = []
+    for label, g in tidy.groupby("row", sort=False):
+        cells = [label]
+        for col, _head, dec in METRICS[spec.kind]:
+            r = g[g["metric"] == col].iloc[0]
+            cells.append(
+                _cell(r["mean"], r["std"], r["n"], r["sessions"], dec, r["significant"], fmt)
+            )
+            if paper:
+                if pd.notna(r["thesis_mean"]):
+                    cells.append(
+                        _cell(r["thesis_mean"], r["thesis_std"], 1, 1, dec, r["thesis_bold"], fmt)
+                    )
+                else:
+                    cells.append("")
+        rows.append(cells)
+    n_sessions = int(tidy["sessions"].max())
+    caption = (
+        f"Table {table}: {spec.title}. Mean ± std across sessions (S = {n_sessions}); bold: "
+        f"Welch's t-test against {LABELS[spec.baseline]} gives p < {ALPHA}; (n/S): sessions "
+        "where the metric exists."
+    )
+    if fmt == "tex":
+        cols = "l" + "c" * (len(header) - 1)
+        body = "\n".join(" & ".join(r) + r" \\" for r in rows)
+        head = " & ".join(header) + r" \\"
+        return (
+            f"% {caption}\n\\begin{{tabular}}{{{cols}}}\n\\hline\n{head}\n\\hline\n{body}\n"
+            "\\hline\n\\end{tabular}\n"
+        )
+    out = [f"| {' | '.join(header)} |", "|" + "|".join(["---"] * len(header)) + "|"]
+    out += [f"| {' | '.join(r)} |" for r in rows]
+    return "\n".join(out) + f"\n\n{caption}\n"

@@ -1,0 +1,36 @@
+"""Copy finished run directories into results/, compressing the per-episode table.
+
+    python results/pack_runs.py SRC DEST
+
+Every run directory under SRC (one holding run.json) is copied to the same relative path under
+DEST with config.yaml, run.json and control.csv as they are and episodes.csv as
+episodes.csv.gz (6 significant digits; the tables are rebuilt from this copy).
+"""
+
+import shutil
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+
+def main(src: Path, dest: Path) -> None:
+    if dest.exists():
+        shutil.rmtree(dest)
+    for run_json in sorted(src.rglob("run.json")):
+        run = run_json.parent
+        out = dest / run.relative_to(src)
+        out.mkdir(parents=True)
+        for name in ("config.yaml", "run.json", "control.csv"):
+            shutil.copy2(run / name, out / name)
+        pd.read_csv(run / "episodes.csv").to_csv(
+            out / "episodes.csv.gz",
+            index=False,
+            float_format="%.6g",
+            compression={"method": "gzip", "compresslevel": 9, "mtime": 0},
+        )
+        print(out)
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]), Path(sys.argv[2]))

@@ -1,0 +1,97 @@
+"""Every config option composes; bad input gets one line naming the key and exit code 2."""
+
+import itertools
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from ctrl_bench import cli
+from ctrl_bench.config import build_spec, validate
+
+
+def _compose(overrides):
+    with initialize_config_dir(version_base=None, config_dir=str(cli.CONF_DIR)):
+        return OmegaConf.to_container(compose("config", overrides=overrides), resolve=True)
+
+
+GROUPS = {g: cli.group_options(g) for g in cli.GROUPS}
+
+
+def test_groups_are_populated():
+    assert GROUPS["env"] == ["pendulum"]
+    assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random"}
+    assert {"table5_1", "table5_2", "demo"} <= set(GROUPS["experiment"])
+
+
+@pytest.mark.parametrize(
+    "env,algo,tutor", list(itertools.product(GROUPS["env"], GROUPS["algo"], GROUPS["tutor"]))
+)
+def test_every_env_algo_tutor_composes(env, algo, tutor):
+    cfg = _compose([f"env={env}", f"algo={algo}", f"tutor={tutor}"])
+    spec = build_spec(cfg)
+    assert spec.agent.name == algo
+
+
+@pytest.mark.parametrize("name", GROUPS["experiment"] + [f"row/{r}" for r in GROUPS["row"]])
+def test_every_experiment_and_row_composes(name):
+    group, _, option = name.rpartition("/")
+    cfg = _compose([f"{group or 'experiment'}={option}"])
+    validate(cfg)
+
+
+def test_rows_set_algo_and_omega():
+    cfg = _compose(["row=pctql_0.05"])
+    assert cfg["algo"]["name"] == "pctql" and cfg["omega"] == 0.05
+    cfg = _compose(["experiment=table5_2", "row=ql"])
+    assert cfg["algo"]["name"] == "ql" and cfg["env"]["reward"] == "gym"
+    assert cfg["sessions"] == 10 and cfg["episodes"] == 10000 and cfg["steps"] == 400
+
+
+def test_reward_variants_compose():
+    assert _compose(["env.reward=gym"])["env"]["reward"] == "gym"
+    assert _compose([])["env"]["reward"] == "prize"
+
+
+BAD = [
+    (["env=cartpole"], "env"),
+    (["algo=sarsa"], "algo"),
+    (["omega=1.5"], "omega"),
+    (["omega=-0.1"], "omega"),
+    (["sessions=0"], "sessions"),
+    (["episodes=0"], "episodes"),
+    (["steps=0"], "steps"),
+    (["episodes=ten"], "episodes"),
+    (["engine=warp"], "engine"),
+    (["env.reward=shaped"], "env.reward"),
+    (["algo=pctql", "omega=0.99"], "omega"),
+    (["algo.alpha=0"], "algo.alpha"),
+    (["jobs=0"], "jobs"),
+    (["-m", "algo=ql,sarsa"], "algo"),
+    (["-m", "omega=0.1,2"], "omega"),
+]
+
+
+@pytest.mark.parametrize("args,key", BAD)
+def test_bad_input_exits_2_naming_the_key(args, key, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", *args, f"out={tmp_path}/run"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("ctrl-bench: error:")
+    assert f"{key}=" in err
+    assert not (tmp_path / "run").exists()  # refused before any work
+
+
+def test_unknown_key_is_one_line(capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", "sesions=3", f"out={tmp_path}"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "sesions" in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_input_through_the_console_has_no_traceback(cli, tmp_path):
+    proc = cli("run", "omega=7", f"out={tmp_path}/x")
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and "omega=7" in proc.stderr

@@ -1,0 +1,98 @@
+"""Runs end to end: the results files, determinism, both engines, multirun."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from ctrl_bench.runner import CONTROL_COLUMNS, EPISODE_COLUMNS
+
+
+def test_ctql_run_writes_four_files_and_is_reproducible(cli, tmp_path):
+    args = ["run", "env=pendulum", "algo=ctql", "sessions=2", "episodes=30", "seed=3"]
+    cli(*args, f"out={tmp_path}/a", check=True)
+    cli(*args, f"out={tmp_path}/b", check=True)
+    a = tmp_path / "a"
+    for f in ("config.yaml", "episodes.csv", "control.csv", "run.json"):
+        assert (a / f).is_file(), f
+    ep = pd.read_csv(a / "episodes.csv")
+    assert len(ep) == 60 and list(ep.columns) == EPISODE_COLUMNS
+    assert ep["session"].tolist() == [0] * 30 + [1] * 30
+    assert ep["episode"].tolist() == list(range(1, 31)) * 2
+    assert ep["length"].eq(400).all() and ep["goal"].isin([0, 1]).all()
+    assert ep["tutor_share"].between(0, 1).all() and ep["tutor_share"].iloc[0] > 0.3  # Q0 = 0
+    assert list(pd.read_csv(a / "control.csv").columns) == CONTROL_COLUMNS
+    run = json.loads((a / "run.json").read_text())
+    for key in (
+        "command",
+        "git_commit",
+        "versions",
+        "started",
+        "finished",
+        "wall_seconds",
+        "cpu_count",
+    ):
+        assert key in run
+    assert [s["session"] for s in run["sessions"]] == [0, 1]
+    assert set(run["sessions"][0]) == {"session", "E_t", "J_avg", "J_avg_t"}
+    assert (a / "episodes.csv").read_bytes() == (tmp_path / "b" / "episodes.csv").read_bytes()
+    # another seed gives other records
+    cli(*args[:-1], "seed=4", f"out={tmp_path}/c", check=True)
+    assert (a / "episodes.csv").read_bytes() != (tmp_path / "c" / "episodes.csv").read_bytes()
+
+
+def test_parallel_sessions_equal_sequential(cli, tmp_path):
+    args = ["run", "algo=pctql", "sessions=3", "episodes=20", "seed=5"]
+    cli(*args, "jobs=1", f"out={tmp_path}/seq", check=True)
+    cli(*args, "jobs=2", f"out={tmp_path}/par", check=True)
+    for f in ("episodes.csv", "control.csv"):
+        assert (tmp_path / "seq" / f).read_bytes() == (tmp_path / "par" / f).read_bytes()
+
+
+@pytest.mark.parametrize("algo", ["ql", "ctql", "pctql", "tutor", "random"])
+def test_fast_and_gym_engines_give_the_same_records(algo, tmp_path):
+    from ctrl_bench import cli as cli_mod
+
+    for engine in ("fast", "gym"):
+        cli_mod.main(
+            [
+                "run",
+                f"algo={algo}",
+                "sessions=1",
+                "episodes=25",
+                "seed=11",
+                "jobs=1",
+                f"engine={engine}",
+                f"out={tmp_path}/{engine}",
+            ]
+        )
+    for f in ("episodes.csv", "control.csv"):
+        fast = (tmp_path / "fast" / f).read_bytes()
+        assert fast == (tmp_path / "gym" / f).read_bytes(), f
+
+
+def test_multirun_writes_one_run_per_combination(cli, tmp_path):
+    proc = cli(
+        "run", "-m", "algo=ql,ctql", "sessions=2", "episodes=5", f"out={tmp_path}", check=True
+    )
+    dirs = sorted(p.name for p in tmp_path.iterdir() if p.is_dir())
+    assert dirs == ["algo=ctql", "algo=ql"]
+    for d in dirs:
+        assert len(pd.read_csv(tmp_path / d / "episodes.csv")) == 10
+    assert "algo=ql" in proc.stdout
+
+
+def test_experiment_preset_sweeps_every_row(cli, tmp_path):
+    cli(
+        "run",
+        "experiment=table5_2",
+        "sessions=2",
+        "episodes=3",
+        "steps=50",
+        f"out={tmp_path}",
+        check=True,
+    )
+    dirs = sorted(p.name for p in tmp_path.iterdir() if p.is_dir())
+    assert dirs == sorted(
+        ["row=ql"] + [f"row=pctql_{w}" for w in ("0.001", "0.005", "0.01", "0.05", "0.1")]
+    )

@@ -1,0 +1,139 @@
+"""Welch tables and figures from (synthetic and real) run directories."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from scipy import stats as st
+
+from ctrl_bench import cli, stats, tables
+from ctrl_bench.tables import TableError
+
+
+def test_welch_against_scipy_on_known_data():
+    a, b = [1.0, 2.0, 3.0, 4.0, 5.0], [2.0, 4.0, 6.0, 8.0, 11.0]
+    assert stats.welch_p(a, b) == pytest.approx(st.ttest_ind(a, b, equal_var=False).pvalue)
+    # by hand: t = (3 - 6.2) / sqrt(2.5/5 + 12.2/5), Welch-Satterthwaite dof
+    va, vb = 2.5 / 5, 12.2 / 5
+    t = (3 - 6.2) / np.sqrt(va + vb)
+    dof = (va + vb) ** 2 / (va**2 / 4 + vb**2 / 4)
+    assert stats.welch_p(a, b) == pytest.approx(2 * st.t.sf(abs(t), dof))
+    assert stats.welch_p([1.0, None, 2.0], [3.0]) is None  # too few values
+    assert stats.mean_std([1.0, None, 3.0]) == (2.0, pytest.approx(np.sqrt(2)), 2)
+    assert stats.mean_std([4.0]) == (4.0, None, 1)
+
+
+def _fake_run(root, name, algo, omega, returns, goals, k_s, reward="prize"):
+    d = root / name
+    d.mkdir(parents=True)
+    cfg = {
+        "env": {"name": "pendulum", "reward": reward, "x_max": 10.0},
+        "algo": {"name": algo},
+        "omega": omega,
+    }
+    (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    rows = []
+    for s, (rets, gs) in enumerate(zip(returns, goals, strict=True)):
+        for e, (r, g) in enumerate(zip(rets, gs, strict=True), start=1):
+            rows.append(
+                {
+                    "session": s,
+                    "episode": e,
+                    "return": r,
+                    "length": 10,
+                    "goal": g,
+                    "tutor_share": 0.0,
+                    "random_share": 0.0,
+                }
+            )
+    pd.DataFrame(rows).to_csv(d / "episodes.csv", index=False)
+    pd.DataFrame(
+        {
+            "session": range(len(k_s)),
+            "k_s": k_s,
+            "e_s": [1.0] * len(k_s),
+            "J_greedy": [0.0] * len(k_s),
+        }
+    ).to_csv(d / "control.csv", index=False)
+    return d
+
+
+@pytest.fixture
+def runs(tmp_path):
+    g = [1] * 20
+    _fake_run(
+        tmp_path, "ql", "ql", 0.01, [[1.0] * 20, [2.0] * 20, [3.0] * 20], [g, g, g], [10, 12, 14]
+    )
+    _fake_run(
+        tmp_path,
+        "ctql",
+        "ctql",
+        0.01,
+        [[10.0] * 20, [11.0] * 20, [12.0] * 20],
+        [g, g, [0] * 20],
+        [11, 13, None],
+    )
+    _fake_run(tmp_path, "other", "ql", 0.01, [[0.0] * 20], [g], [1], reward="gym")
+    return tmp_path
+
+
+def test_table_rows_welch_bold_and_na(runs):
+    tidy = tables.build("5.1", runs)
+    assert list(dict.fromkeys(tidy["row"])) == ["QL", "CTQL"]  # the gym-reward run is not 5.1
+    j = tidy.set_index(["row", "metric"])
+    assert j.loc[("QL", "J_avg"), "mean"] == pytest.approx(2.0)
+    assert j.loc[("CTQL", "J_avg"), "mean"] == pytest.approx(11.0)
+    p = st.ttest_ind([10.0, 11.0, 12.0], [1.0, 2.0, 3.0], equal_var=False).pvalue
+    assert j.loc[("CTQL", "J_avg"), "p_value"] == pytest.approx(p)
+    assert j.loc[("CTQL", "J_avg"), "significant"]
+    assert j.loc[("CTQL", "E_t"), "n"] == 2  # one session never reached the goal
+    assert j.loc[("QL", "E_t"), "mean"] == 11
+    md = tables.render("5.1", runs)
+    assert "**11 ± 1**" in md and "(2/3)" in md
+    md = tables.render("5.1", runs, paper=True)
+    assert "2726 ± 742" in md and "(thesis)" in md
+    assert "p_value" in tables.render("5.1", runs, fmt="csv")
+    assert r"\textbf" in tables.render("5.1", runs, fmt="tex")
+    ctrl = tables.build("5.3", runs).set_index(["row", "metric"])
+    assert ctrl.loc[("QL", "k_s"), "mean"] == pytest.approx(12.0)
+    assert ctrl.loc[("QL", "e_s_over_xmax"), "mean"] == pytest.approx(10.0)  # 100 * 1 / 10
+
+
+def test_all_na_metric_prints_na(tmp_path):
+    _fake_run(tmp_path, "ql", "ql", 0.0, [[1.0] * 5, [2.0] * 5], [[0] * 5, [0] * 5], [None, None])
+    md = tables.render("5.1", tmp_path)
+    assert md.count("N.A.") == 2  # E_t and J_avg,t
+
+
+def test_corrupted_episodes_csv_gives_a_clear_error(runs, capsys):
+    bad = runs / "ql" / "episodes.csv"
+    bad.write_text("session,episode,return\n0,1,abc\n0,2")
+    with pytest.raises(TableError, match="episodes.csv"):
+        tables.build("5.1", runs)
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["table", "5.1", "--runs", str(runs)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "episodes.csv" in err and len(err.strip().splitlines()) == 1
+
+
+def test_no_runs_is_an_error(tmp_path):
+    with pytest.raises(TableError, match="no runs"):
+        tables.build("5.2", tmp_path)
+
+
+def test_figures_from_runs(runs, tmp_path):
+    from ctrl_bench import plots
+
+    out = plots.render("5.6", runs, tmp_path / "f.png")
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(TableError):
+        plots.render("5.7", runs / "other")  # only a gym-reward QL run: nothing to draw
+
+
+def test_paper_values_cover_tables_5_1_to_5_4():
+    p = tables.paper_values()
+    assert set(p["table"]) == {"5.1", "5.2", "5.3", "5.4"}
+    assert len(p) == 7 * 3 + 6 * 3 + 7 * 2 + 6 * 2
+    row = p[(p["table"] == "5.1") & (p["algorithm"] == "CTQL") & (p["metric"] == "E_t")]
+    assert (row["mean"].iloc[0], row["std"].iloc[0]) == (2028, 241)
