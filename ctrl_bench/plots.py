@@ -64,7 +64,10 @@ def render(figure: str, root: Path, output: Path | None = None) -> Path:
         )
     ax.set_xlabel("episode")
     ax.set_ylabel(ylabel)
-    ax.set_title(f"Figure {figure}: {title} (moving average {WINDOW}, mean ± std)")
+    ax.set_title(
+        f"Figure {figure}: {title}\nmoving average of {WINDOW} episodes, mean ± std across sessions",
+        fontsize=10,
+    )
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
