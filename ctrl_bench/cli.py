@@ -211,7 +211,9 @@ def main(argv: list[str] | None = None) -> int:
     sub = ap.add_subparsers(dest="command", required=True)
     sub.add_parser("run", help="train: ctrl-bench run [-m] KEY=VALUE ... (Hydra overrides)")
     t = sub.add_parser("table", help="build a thesis table from run directories")
-    t.add_argument("table", choices=sorted(tables.TABLES), help="table number")
+    t.add_argument(
+        "table", choices=[*sorted(tables.TABLES), "mpql"], help="table number, or mpql (4.3.1)"
+    )
     t.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     t.add_argument("--format", choices=["md", "tex", "csv"], default="md")
     t.add_argument("--paper", action="store_true", help="add the thesis's printed values")

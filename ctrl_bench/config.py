@@ -9,6 +9,7 @@ from __future__ import annotations
 import numbers
 
 from ctrl_bench.agents import tabular as tab
+from ctrl_bench.design import Design, DesignError, minimal_performance_design
 from ctrl_bench.runner import ENGINES, RunSpec, TabularAgent
 from ctrl_bench.scenarios.pendulum import REWARDS, Pendulum
 
@@ -105,19 +106,47 @@ def validate(cfg: dict) -> None:
     x0 = _get(cfg, "env.x0")
     if not (isinstance(x0, (list, tuple)) and len(x0) == 2 and all(map(_is_real, x0))):
         raise ConfigError("env.x0", x0, "a list of 2 numbers [theta, theta_dot]")
+    if cfg["algo"]["name"] == "mpql":
+        _real(cfg, "algo.d_bar", 0.0, 8.0, lo_open=True)
+        _int(cfg, "algo.k_s", 1)
+        _int(cfg, "algo.k_p", 1)
+        _real(cfg, "algo.sigma", -float("inf"), float("inf"))
+        if cfg["env"]["reward"] != "gym":
+            raise ConfigError("env.reward", cfg["env"]["reward"], "algo=mpql needs gym, eq. (3.9)")
+        try:
+            _mpql_design(cfg)
+        except DesignError as e:
+            raise ConfigError("algo.sigma", cfg["algo"]["sigma"], str(e)) from None
     K = _get(cfg, "tutor.K")
     if not (isinstance(K, (list, tuple)) and len(K) == 2 and all(map(_is_real, K))):
         raise ConfigError("tutor.K", K, "a list of 2 numbers")
 
 
+def _scenario(cfg: dict) -> Pendulum:
+    env = {k: v for k, v in cfg["env"].items() if k != "name"}
+    env["x0"] = tuple(float(v) for v in env["x0"])
+    return Pendulum(**env)
+
+
+def _mpql_design(cfg: dict) -> Design:
+    """Proposition 4.2.2's design for the configured goal region, horizon and threshold."""
+    algo = cfg["algo"]
+    return minimal_performance_design(
+        **_scenario(cfg).reward_bounds(float(algo["d_bar"])),
+        gamma=float(algo["gamma"]),
+        k_s=int(algo["k_s"]),
+        k_p=int(algo["k_p"]),
+        sigma=float(algo["sigma"]),
+    )
+
+
 def build_spec(cfg: dict) -> RunSpec:
     """Typed run objects from a validated config dict."""
     validate(cfg)
-    env = {k: v for k, v in cfg["env"].items() if k != "name"}
-    env["x0"] = tuple(float(v) for v in env["x0"])
     algo = cfg["algo"]
+    mpql = algo["name"] == "mpql"
     return RunSpec(
-        scenario=Pendulum(**env),
+        scenario=_scenario(cfg),
         agent=TabularAgent(
             name=algo["name"],
             alpha=float(algo["alpha"]),
@@ -125,7 +154,12 @@ def build_spec(cfg: dict) -> RunSpec:
             epsilon=float(algo["epsilon"]),
             epsilon_c=float(algo["epsilon_c"]),
             omega=float(cfg["omega"]),
+            d_bar=float(algo["d_bar"]) if mpql else 0.0,
+            k_s=int(algo["k_s"]) if mpql else 0,
+            k_p=int(algo["k_p"]) if mpql else 0,
+            sigma=float(algo["sigma"]) if mpql else 0.0,
         ),
+        design=_mpql_design(cfg) if mpql else None,
         K=tuple(float(k) for k in cfg["tutor"]["K"]),
         sessions=cfg["sessions"],
         episodes=cfg["episodes"],

@@ -1,4 +1,10 @@
-"""Figures 5.6 and 5.7 from run directories (matplotlib, Agg backend)."""
+"""Thesis figures from run directories (matplotlib, Agg backend).
+
+- 4.1: mpQL's share of exploratory steps per episode, mean ± std across sessions;
+- 4.2: distance of mpQL's greedy trajectories from the goal, mean ± 2 std across sessions;
+- 5.6: return per episode (moving average), QL / CTQL / pCTQL (omega = 0.01), reward (3.8);
+- 5.7: tutor share per episode (moving average), CTQL / pCTQL (omega = 0.01), reward (3.8).
+"""
 
 from __future__ import annotations
 
@@ -7,24 +13,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ctrl_bench.tables import TableError, find_runs, row_key, row_label
+from ctrl_bench.tables import TableError, _read_csv, find_runs, row_key, row_label
 
-# figure -> (column, y label, rows plotted, title)
-FIGURES = {
-    "5.6": (
-        "return",
-        "J_e (return per episode)",
-        [("ql", None), ("ctql", None), ("pctql", 0.01)],
-        "Return per episode, reward (3.8)",
-    ),
-    "5.7": (
-        "tutor_share",
-        "tutor share of steps (%)",
-        [("ctql", None), ("pctql", 0.01)],
-        "Share of steps the tutor acted, reward (3.8)",
-    ),
-}
 WINDOW = 100  # moving average over the last 100 episodes (trailing window), as in the captions
+TUTORED_ROWS = [("ql", None), ("ctql", None), ("pctql", 0.01)]
 
 
 def smoothed(episodes: pd.DataFrame, column: str, window: int = WINDOW) -> pd.DataFrame:
@@ -34,42 +26,143 @@ def smoothed(episodes: pd.DataFrame, column: str, window: int = WINDOW) -> pd.Da
     return pd.DataFrame({"mean": ma.mean(axis=1), "std": ma.std(axis=1, ddof=1).fillna(0.0)})
 
 
+def _select(runs, wanted, reward=None):
+    """Runs grouped by the wanted (algo, omega) rows; omega None matches any."""
+    found = {}
+    for run in runs:
+        if reward is not None and run.config["env"].get("reward") != reward:
+            continue
+        key = row_key(run.config)
+        for w in wanted:
+            if key[0] == w[0] and (w[1] is None or np.isclose(key[1], w[1])):
+                found.setdefault(w, []).append(run)
+    return found
+
+
+def _band(ax, x, mean, spread, label):
+    ax.plot(x, mean, label=label, lw=1.2)
+    ax.fill_between(x, mean - spread, mean + spread, alpha=0.25)
+
+
+def _per_episode(figure, runs, column, ylabel, wanted, title, ax, scale=1.0):
+    found = _select(runs, wanted, reward="prize")
+    if not found:
+        raise TableError(f"no runs for Figure {figure} (env.reward=prize, rows {wanted})")
+    for w in wanted:
+        if w in found:
+            ep = pd.concat([r.episodes for r in found[w]], ignore_index=True)
+            s = smoothed(ep, column)
+            _band(ax, s.index.to_numpy(), scale * s["mean"], scale * s["std"], row_label(w))
+    ax.set_xlabel("episode")
+    ax.set_ylabel(ylabel)
+    ax.set_title(
+        f"Figure {figure}: {title}\n"
+        f"moving average of {WINDOW} episodes, mean ± std across sessions",
+        fontsize=10,
+    )
+    ax.legend()
+
+
+def fig_5_6(runs, ax):
+    _per_episode(
+        "5.6",
+        runs,
+        "return",
+        "J_e (return per episode)",
+        TUTORED_ROWS,
+        "Return per episode, reward (3.8)",
+        ax,
+    )
+
+
+def fig_5_7(runs, ax):
+    _per_episode(
+        "5.7",
+        runs,
+        "tutor_share",
+        "tutor share of steps (%)",
+        TUTORED_ROWS[1:],
+        "Share of steps the tutor acted, reward (3.8)",
+        ax,
+        scale=100.0,
+    )
+
+
+def _mpql_runs(figure, runs):
+    found = _select(runs, [("mpql", None)])
+    if not found:
+        raise TableError(f"no mpql runs for Figure {figure}")
+    return found[("mpql", None)]
+
+
+def fig_4_1(runs, ax):
+    mp = _mpql_runs("4.1", runs)
+    ep = pd.concat([r.episodes for r in mp], ignore_index=True)
+    if "explore_share" not in ep:
+        raise TableError(f"{mp[0].path}: episodes have no explore_share column")
+    s = smoothed(ep, "explore_share", window=1)
+    _band(ax, s.index.to_numpy(), 100 * s["mean"], 100 * s["std"], "mpQL")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("exploratory steps (%)")
+    n = ep["session"].nunique()
+    ax.set_title(
+        f"Figure 4.1: share of steps under the exploration policy\nmean ± std across {n} sessions",
+        fontsize=10,
+    )
+    ax.legend()
+
+
+def _greedy_errors(runs) -> pd.DataFrame:
+    """||x_k - x*|| of every session's greedy rollout: one column per (run, session)."""
+    cols = {}
+    for r in runs:
+        path = r.path / "greedy.csv"
+        if not path.exists() and path.with_suffix(".csv.gz").exists():
+            path = path.with_suffix(".csv.gz")
+        if not path.exists():
+            raise TableError(f"{path}: missing (the greedy trajectories)")
+        g = _read_csv(path, ["session", "k", "error"])
+        for session, traj in g.groupby("session"):
+            cols[(str(r.path), session)] = traj.set_index("k")["error"]
+    return pd.DataFrame(cols)
+
+
+def fig_4_2(runs, ax):
+    mp = _mpql_runs("4.2", runs)
+    wide = _greedy_errors(mp)
+    for col in wide.columns:
+        ax.plot(wide.index, wide[col], color="0.6", lw=0.4)
+    mean, std = wide.mean(axis=1), wide.std(axis=1, ddof=1).fillna(0.0)
+    _band(ax, wide.index.to_numpy(), mean, 2 * std, "mean ± 2 std (grey: each controller)")
+    algo = mp[0].config["algo"]
+    ax.axhline(algo["d_bar"], color="k", ls="--", lw=1, label=f"d_bar = {algo['d_bar']}")
+    ax.axvline(algo["k_s"], color="r", ls=":", lw=1, label=f"k_s = {algo['k_s']}")
+    ax.set_xlabel("step k")
+    ax.set_ylabel("||x_k - x*||")
+    ax.set_title(
+        f"Figure 4.2: distance from the goal of the {wide.shape[1]} trained greedy controllers",
+        fontsize=10,
+    )
+    ax.legend()
+
+
+FIGURES = {"4.1": fig_4_1, "4.2": fig_4_2, "5.6": fig_5_6, "5.7": fig_5_7}
+
+
 def render(figure: str, root: Path, output: Path | None = None) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    column, ylabel, wanted, title = FIGURES[figure]
-    runs = [r for r in find_runs(Path(root)) if r.config["env"].get("reward") == "prize"]
-    found = {}
-    for run in runs:
-        key = row_key(run.config)
-        for w in wanted:
-            if key[0] == w[0] and (w[1] is None or np.isclose(key[1], w[1])):
-                found.setdefault(w, []).append(run.episodes)
-    if not found:
-        raise TableError(f"{root}: no runs for Figure {figure} (reward prize, {wanted})")
+    runs = find_runs(Path(root))
     fig, ax = plt.subplots(figsize=(7, 4))
-    for w in wanted:
-        if w not in found:
-            continue
-        ep = pd.concat(found[w], ignore_index=True)
-        s = smoothed(ep, column)
-        scale = 100.0 if column == "tutor_share" else 1.0
-        x = s.index.to_numpy()
-        ax.plot(x, scale * s["mean"], label=row_label(w), lw=1.2)
-        ax.fill_between(
-            x, scale * (s["mean"] - s["std"]), scale * (s["mean"] + s["std"]), alpha=0.25
-        )
-    ax.set_xlabel("episode")
-    ax.set_ylabel(ylabel)
-    ax.set_title(
-        f"Figure {figure}: {title}\nmoving average of {WINDOW} episodes, mean ± std across sessions",
-        fontsize=10,
-    )
+    try:
+        FIGURES[figure](runs, ax)
+    except TableError as e:
+        plt.close(fig)
+        raise TableError(f"{root}: {e}") from None
     ax.grid(alpha=0.3)
-    ax.legend()
     fig.tight_layout()
     output = Path(output) if output else Path(root) / f"fig{figure.replace('.', '_')}.png"
     output.parent.mkdir(parents=True, exist_ok=True)

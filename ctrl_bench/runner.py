@@ -19,11 +19,22 @@ import pandas as pd
 
 from ctrl_bench import io, metrics
 from ctrl_bench.agents import tabular as tab
+from ctrl_bench.design import Design
 from ctrl_bench.scenarios.pendulum import Pendulum
 
 ENGINES = ("fast", "gym")
-EPISODE_COLUMNS = ["session", "episode", "return", "length", "goal", "tutor_share", "random_share"]
+EPISODE_COLUMNS = [
+    "session",
+    "episode",
+    "return",
+    "length",
+    "goal",
+    "tutor_share",
+    "random_share",
+    "explore_share",
+]
 CONTROL_COLUMNS = ["session", "k_s", "e_s", "J_greedy"]
+GREEDY_COLUMNS = ["session", "k", "theta", "theta_dot", "error"]
 
 
 @dataclass(frozen=True)
@@ -36,6 +47,10 @@ class TabularAgent:
     :param epsilon: epsilon^rl of the epsilon-greedy policy (5.3)
     :param epsilon_c: epsilon^c of the tutor policy (5.2)
     :param omega: pCTQL's probability of the tutor's action (5.10)
+    :param d_bar: mpQL's goal region G = {x : ||x - x*|| < d_bar} (4.1)
+    :param k_s: mpQL's settling time requirement (4.1)
+    :param k_p: mpQL's presence time requirement (4.2)
+    :param sigma: mpQL's threshold on the return (4.7) and on max_u Q (Algorithm 1)
     """
 
     name: str
@@ -44,6 +59,10 @@ class TabularAgent:
     epsilon: float
     epsilon_c: float
     omega: float = 0.0
+    d_bar: float = 0.0
+    k_s: int = 0
+    k_p: int = 0
+    sigma: float = 0.0
 
     @property
     def rule(self) -> int:
@@ -54,6 +73,17 @@ class TabularAgent:
         if self.rule == tab.PCTQL:
             return tab.pctql_beta(self.omega, self.epsilon_c)
         return 1.0
+
+    def params(self) -> tab.AgentParams:
+        return tab.AgentParams(
+            rule=self.rule,
+            alpha=self.alpha,
+            gamma=self.gamma,
+            epsilon=self.epsilon,
+            epsilon_c=self.epsilon_c,
+            beta=self.beta,
+            sigma=self.sigma,
+        )
 
 
 @dataclass(frozen=True)
@@ -69,6 +99,7 @@ class RunSpec:
     seed: int
     engine: str = "fast"
     jobs: int | None = None
+    design: Design | None = None  # mpQL's reward design (Chapter 4)
 
 
 def session_seeds(seed: int, sessions: int) -> list[np.random.SeedSequence]:
@@ -86,12 +117,10 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
     agent_seed, env_seed = seed.spawn(2)
     rng = np.random.default_rng(agent_seed)
     sc = spec.scenario
-    tutor = sc.make_tutor(spec.K)
-    p = sc.params(tutor)
+    p = sc.params(sc.make_tutor(spec.K), spec.design, spec.agent.d_bar)
     Q = np.zeros((sc.n_states, p.actions.size))  # Q0 = 0, as CTQL requires (5.1)
-    a = spec.agent
-    out = np.zeros((spec.episodes, 5))
-    no_traj = np.zeros((0, 2))
+    agent = spec.agent.params()
+    out = np.zeros((spec.episodes, pend.OUT_COLUMNS))
 
     if spec.engine == "fast":
         episodes_fn, chunk = pend.run_episodes_fast, 200
@@ -104,35 +133,22 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
 
         chunk = 5
 
+    no_traj = np.zeros((0, 2))
     for start in range(0, spec.episodes, chunk):
         n = min(chunk, spec.episodes - start)
-        episodes_fn(
-            Q,
-            n,
-            spec.steps,
-            a.rule,
-            a.alpha,
-            a.gamma,
-            a.epsilon,
-            a.epsilon_c,
-            a.beta,
-            p,
-            rng,
-            out[start : start + n],
-            no_traj,
-        )
+        episodes_fn(Q, n, spec.steps, agent, p, rng, out[start : start + n], no_traj)
         if progress is not None:
             progress(session, n)
 
-    # Control metrics (Def. 3.2.2) on one rollout of the final policy: greedy (3.6) for the
-    # learners, the tutor or random actions for the two baselines; no learning.
-    eval_rule = tab.GREEDY if a.rule in tab.LEARNING_RULES else a.rule
+    # Control metrics (Def. 3.2.2) on one rollout of the final policy, no learning: greedy
+    # (3.6) for the learners, the tutor or random actions for the two baselines.
     traj = np.zeros((spec.steps + 1, 2))
-    ev = np.zeros((1, 5))
-    episodes_fn(Q, 1, spec.steps, eval_rule, 0.0, a.gamma, 0.0, 0.0, 1.0, p, rng, ev, traj)
+    ev = np.zeros((1, pend.OUT_COLUMNS))
+    episodes_fn(Q, 1, spec.steps, agent.evaluation(), p, rng, ev, traj)
     errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
     control = metrics.control_metrics(errors, sc.goal_radius, ev[0, 0])
 
+    counts = out[:, 3:] / out[:, 1:2]
     episodes = pd.DataFrame(
         {
             "session": session,
@@ -140,11 +156,21 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
             "return": out[:, 0],
             "length": out[:, 1].astype(np.int64),
             "goal": out[:, 2].astype(np.int64),
-            "tutor_share": out[:, 3] / out[:, 1],
-            "random_share": out[:, 4] / out[:, 1],
+            "tutor_share": counts[:, tab.SRC_TUTOR],
+            "random_share": counts[:, tab.SRC_RANDOM] + counts[:, tab.SRC_TUTOR_RANDOM],
+            "explore_share": counts[:, tab.SRC_RANDOM] + counts[:, tab.SRC_GREEDY],
         }
     )
-    return {"session": session, "episodes": episodes, "control": control, "greedy_errors": errors}
+    greedy = pd.DataFrame(
+        {
+            "session": session,
+            "k": np.arange(spec.steps + 1),
+            "theta": traj[:, 0],
+            "theta_dot": traj[:, 1],
+            "error": errors,
+        }
+    )
+    return {"session": session, "episodes": episodes, "control": control, "greedy": greedy}
 
 
 class _QueueProgress:
@@ -265,8 +291,12 @@ def run(spec: RunSpec, run_dir: str | Path, config: dict, command: list[str] | N
         "spec": asdict(spec),
         "sessions": per_session,
     }
+    if spec.design is not None:
+        summary["design"] = spec.design.as_dict()
+    greedy = pd.concat([r["greedy"] for r in ordered], ignore_index=True)
     io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS])
     io.write_csv(run_dir / "control.csv", control)
+    io.write_csv(run_dir / "greedy.csv", greedy[GREEDY_COLUMNS])
     io.write_json(run_dir / "run.json", summary)
     return summary
 

@@ -247,6 +247,8 @@ def _cell(mean, std, n, sessions, dec, bold, fmt) -> str:
 
 
 def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
+    if table == "mpql":
+        return render_mpql(Path(root), fmt)
     spec = TABLES[table]
     tidy = build(table, Path(root))
     if fmt == "csv":
@@ -289,3 +291,81 @@ def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
     out = [f"| {' | '.join(header)} |", "|" + "|".join(["---"] * len(header)) + "|"]
     out += [f"| {' | '.join(r)} |" for r in rows]
     return "\n".join(out) + f"\n\n{caption}\n"
+
+
+# --- Section 4.3.1: the two claims of minimal-performance Q-learning --------------------------
+
+
+def mpql_sessions(root: Path) -> pd.DataFrame:
+    """Per mpQL session: when exploration stopped, and when the greedy rollout entered G."""
+    from ctrl_bench.plots import _greedy_errors
+
+    runs = [r for r in find_runs(Path(root)) if r.config["algo"]["name"] == "mpql"]
+    if not runs:
+        raise TableError(f"{root}: no mpql runs")
+    rows = []
+    for run in runs:
+        if "explore_share" not in run.episodes:
+            raise TableError(f"{run.path}: episodes have no explore_share column")
+        algo = run.config["algo"]
+        d_bar, k_s = float(algo["d_bar"]), int(algo["k_s"])
+        errors = _greedy_errors([run])
+        for session, ep in run.episodes.sort_values("episode").groupby("session"):
+            share = ep["explore_share"].to_numpy()
+            exploring = np.flatnonzero(share > 0)
+            err = errors[(str(run.path), session)].to_numpy()
+            inside = err < d_bar
+            k_enter = int(np.argmax(inside)) if inside.any() else None
+            k_stay = metrics.settling_step(err, d_bar)
+            rows.append(
+                {
+                    "run": str(run.path),
+                    "session": int(session),
+                    "last_exploring_episode": int(ep["episode"].iloc[exploring[-1]])
+                    if exploring.size
+                    else 0,
+                    "explore_share_last": float(share[-1]),
+                    "k_enter": k_enter,
+                    "k_stay": k_stay,
+                    "e_s_after": metrics.steady_state_error(err, k_stay),
+                    "d_bar": d_bar,
+                    "k_s": k_s,
+                    "claim1": bool(share[-1] == 0.0),
+                    "claim2": k_stay is not None and k_stay <= k_s,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def render_mpql(root: Path, fmt: str = "md") -> str:
+    df = mpql_sessions(root)
+    if fmt == "csv":
+        return df.to_csv(index=False, float_format="%.6g")
+    na = lambda v: "N.A." if v is None or pd.isna(v) else f"{v:.0f}"  # noqa: E731
+    lines = [
+        "| session | last exploring episode | exploratory share, last episode | "
+        "greedy: first k in G | greedy: in G from k | e_s from there |",
+        "|---|---|---|---|---|---|",
+    ]
+    for _, r in df.iterrows():
+        e_s = "N.A." if pd.isna(r["e_s_after"]) else f"{r['e_s_after']:.3f}"
+        lines.append(
+            f"| {r['session']} | {r['last_exploring_episode']} "
+            f"| {100 * r['explore_share_last']:.1f}% | {na(r['k_enter'])} | {na(r['k_stay'])} "
+            f"| {e_s} |"
+        )
+    n = len(df)
+    c1, c2 = int(df["claim1"].sum()), int(df["claim2"].sum())
+    d_bar, k_s = df["d_bar"].iloc[0], df["k_s"].iloc[0]
+    lines += [
+        "",
+        f"Claim 1 (exploration falls to zero in every session): {c1}/{n} sessions explore on "
+        "no step of their last episode"
+        + (
+            f"; exploration stopped by episode {df['last_exploring_episode'].max()}." if c1 else "."
+        ),
+        f"Claim 2 (every trained greedy controller is within d_bar = {d_bar:g} of the goal "
+        f"before k_s = {k_s}, and stays): {c2}/{n} sessions"
+        + (f"; the latest enters for good at k = {df['k_stay'].max():.0f}." if c2 == n else "."),
+    ]
+    return "\n".join(lines) + "\n"

@@ -3,8 +3,8 @@
     python results/pack_runs.py SRC DEST
 
 Every run directory under SRC (one holding run.json) is copied to the same relative path under
-DEST with config.yaml, run.json and control.csv as they are and episodes.csv as
-episodes.csv.gz (6 significant digits; the tables are rebuilt from this copy).
+DEST with config.yaml, run.json and control.csv as they are, and episodes.csv and greedy.csv
+gzip-compressed (6 significant digits; the tables and figures are rebuilt from this copy).
 """
 
 import shutil
@@ -23,12 +23,13 @@ def main(src: Path, dest: Path) -> None:
         out.mkdir(parents=True)
         for name in ("config.yaml", "run.json", "control.csv"):
             shutil.copy2(run / name, out / name)
-        pd.read_csv(run / "episodes.csv").to_csv(
-            out / "episodes.csv.gz",
-            index=False,
-            float_format="%.6g",
-            compression={"method": "gzip", "compresslevel": 9, "mtime": 0},
-        )
+        for name in ("episodes.csv", "greedy.csv"):
+            pd.read_csv(run / name).to_csv(
+                out / f"{name}.gz",
+                index=False,
+                float_format="%.6g",
+                compression={"method": "gzip", "compresslevel": 9, "mtime": 0},
+            )
         print(out)
 
 

@@ -20,8 +20,8 @@ GROUPS = {g: cli.group_options(g) for g in cli.GROUPS}
 
 def test_groups_are_populated():
     assert GROUPS["env"] == ["pendulum"]
-    assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random"}
-    assert {"table5_1", "table5_2", "demo"} <= set(GROUPS["experiment"])
+    assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random", "mpql"}
+    assert {"table5_1", "table5_2", "demo", "mpql"} <= set(GROUPS["experiment"])
 
 
 @pytest.mark.parametrize(
@@ -69,6 +69,9 @@ BAD = [
     (["jobs=0"], "jobs"),
     (["-m", "algo=ql,sarsa"], "algo"),
     (["-m", "omega=0.1,2"], "omega"),
+    (["algo=mpql", "env.reward=prize"], "env.reward"),
+    (["algo=mpql", "algo.sigma=-10"], "algo.sigma"),
+    (["algo=mpql", "algo.k_s=0"], "algo.k_s"),
 ]
 
 

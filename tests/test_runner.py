@@ -49,7 +49,7 @@ def test_parallel_sessions_equal_sequential(cli, tmp_path):
         assert (tmp_path / "seq" / f).read_bytes() == (tmp_path / "par" / f).read_bytes()
 
 
-@pytest.mark.parametrize("algo", ["ql", "ctql", "pctql", "tutor", "random"])
+@pytest.mark.parametrize("algo", ["ql", "ctql", "pctql", "tutor", "random", "mpql"])
 def test_fast_and_gym_engines_give_the_same_records(algo, tmp_path):
     from ctrl_bench import cli as cli_mod
 
@@ -66,7 +66,7 @@ def test_fast_and_gym_engines_give_the_same_records(algo, tmp_path):
                 f"out={tmp_path}/{engine}",
             ]
         )
-    for f in ("episodes.csv", "control.csv"):
+    for f in ("episodes.csv", "control.csv", "greedy.csv"):
         fast = (tmp_path / "fast" / f).read_bytes()
         assert fast == (tmp_path / "gym" / f).read_bytes(), f
 
@@ -96,3 +96,27 @@ def test_experiment_preset_sweeps_every_row(cli, tmp_path):
     assert dirs == sorted(
         ["row=ql"] + [f"row=pctql_{w}" for w in ("0.001", "0.005", "0.01", "0.05", "0.1")]
     )
+
+
+def test_mpql_run_records_its_design_and_exploration(cli, tmp_path):
+    cli("run", "algo=mpql", "sessions=1", "episodes=40", "steps=600", f"out={tmp_path}",
+        check=True)  # fmt: skip
+    run = json.loads((tmp_path / "run.json").read_text())
+    design = run["design"]
+    assert set(design) == {"U_out", "U_in", "L_in", "gamma", "k_s", "k_p", "sigma", "c_in",
+                           "c_exit"}  # fmt: skip
+    assert design["k_s"] == 500 and design["sigma"] == 1000.0 and design["c_in"] > 0
+    ep = pd.read_csv(tmp_path / "episodes.csv")
+    assert ep["explore_share"].iloc[0] == 1.0  # Q0 = 0 <= sigma: explores everywhere
+    assert ep["tutor_share"].eq(0).all()
+    greedy = pd.read_csv(tmp_path / "greedy.csv")
+    assert len(greedy) == 601 and greedy["k"].tolist() == list(range(601))
+    # Figures 4.1 and 4.2 and the claims table come from these files
+    from ctrl_bench import plots, tables
+
+    for fig in ("4.1", "4.2"):
+        assert plots.render(fig, tmp_path, tmp_path / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
+    claims = tables.render("mpql", tmp_path)
+    assert "Claim 1" in claims and "Claim 2" in claims
+    per_session = tables.mpql_sessions(tmp_path)
+    assert per_session["explore_share_last"].iloc[0] == ep["explore_share"].iloc[-1]

@@ -26,6 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ctrl_bench import design
 from ctrl_bench.agents import tabular as tab
 
 # Pendulum-v1's constants (gymnasium/envs/classic_control/pendulum.py); the thesis uses its
@@ -96,6 +97,9 @@ class Params(NamedTuple):
     goal_window: int  # N_hat
     theta0: float
     theta_dot0: float
+    d_bar: float  # radius of mpQL's goal region G; 0 disables the correction (4.5)
+    c_in: float  # correction inside G (4.5)
+    c_exit: float  # correction on leaving G (4.5)
 
 
 @njit(cache=True)
@@ -147,12 +151,16 @@ def tutor_index(x1, x2, K, actions):
 
 
 @njit(cache=True)
-def transition(Q, s, a, x1, x2, nx1, nx2, u, learn, alpha, gamma, p):
+def transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p):
     """Reward, next discrete state and Q-update of one step; the engines' common middle."""
     r = reward(p.reward, x1, x2, nx1, nx2, u, p.prize, p.prize_radius)
+    if p.d_bar > 0.0:  # mpQL's reward r^b + c of (4.3), G = {x : ||x - x*|| < d_bar}
+        r += design.correction(
+            math.hypot(x1, x2) < p.d_bar, math.hypot(nx1, nx2) < p.d_bar, p.c_in, p.c_exit
+        )
     s_next = state_index(nx1, nx2, p)
     if learn:
-        tab.q_update(Q, s, a, r, s_next, alpha, gamma)
+        tab.q_update(Q, s, a, r, s_next, agent.alpha, agent.gamma)
     return r, s_next
 
 
@@ -162,16 +170,19 @@ def _in_window(k, steps, goal_window):
     return k >= steps - goal_window
 
 
+OUT_COLUMNS = 3 + tab.N_SOURCES  # return, length, goal, then a step count per action source
+
+
 @njit(cache=True)
-def run_episodes_fast(
-    Q, n_episodes, steps, rule, alpha, gamma, epsilon, epsilon_c, beta, p, rng, out, traj
-):
+def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
     """The fast engine: n_episodes episodes of ``steps`` steps, dynamics and learning fused.
 
-    ``out`` is an (n_episodes, 5) array receiving return, length, goal, tutor and random step
-    counts; ``traj`` an (steps + 1, 2) array receiving x_k of the last episode (or empty).
+    ``out`` is an (n_episodes, OUT_COLUMNS) array receiving return, length, goal and the step
+    count of each action source; ``traj`` an (steps + 1, 2) array receiving x_k of the last
+    episode (or empty).
     """
-    learn = rule == tab.QL or rule == tab.CTQL or rule == tab.PCTQL
+    r_ = agent.rule
+    learn = r_ == tab.QL or r_ == tab.CTQL or r_ == tab.PCTQL or r_ == tab.MPQL
     for e in range(n_episodes):
         th = p.theta0
         thd = p.theta_dot0
@@ -183,20 +194,16 @@ def run_episodes_fast(
             traj[0, 0] = x1
             traj[0, 1] = x2
         ret = 0.0
-        n_tutor = 0
-        n_random = 0
+        out[e, 3:] = 0.0
         for k in range(steps):
-            a, src = tab.select(rule, Q[s], epsilon, epsilon_c, beta, rng)
-            if a == tab.ASK_TUTOR:
-                a = tutor_index(x1, x2, p.K, p.actions)
+            a, src = _select(Q[s], x1, x2, agent, p, rng)
             u = p.actions[a]
             th, thd = pendulum_step(th, thd, u)
             nx1 = angle_normalize(th)
             nx2 = thd
-            r, s = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, alpha, gamma, p)
+            r, s = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p)
             ret += r
-            n_tutor += src == tab.SRC_TUTOR
-            n_random += src == tab.SRC_RANDOM
+            out[e, 3 + src] += 1.0
             if _in_window(k + 1, steps, p.goal_window) and math.hypot(nx1, nx2) >= p.goal_radius:
                 goal = False
             if traj.shape[0] > 0:
@@ -207,19 +214,26 @@ def run_episodes_fast(
         out[e, 0] = ret
         out[e, 1] = steps
         out[e, 2] = goal
-        out[e, 3] = n_tutor
-        out[e, 4] = n_random
 
 
-def run_episodes_gym(
-    env, Q, n_episodes, steps, rule, alpha, gamma, epsilon, epsilon_c, beta, p, rng, out, traj
-):
+@njit(cache=True)
+def _select(q_row, x1, x2, agent, p, rng):
+    """The agent's choice, with the tutor's g(x) computed only when it is asked for."""
+    a, src = tab.select(
+        agent.rule, q_row, agent.epsilon, agent.epsilon_c, agent.beta, agent.sigma, rng
+    )
+    if a == tab.ASK_TUTOR:
+        a = tutor_index(x1, x2, p.K, p.actions)
+    return a, src
+
+
+def run_episodes_gym(env, Q, n_episodes, steps, agent, p, rng, out, traj):
     """The gym engine: the same episodes through gymnasium's ``Pendulum-v1``.
 
     Same arguments as :func:`run_episodes_fast`, plus a ``Pendulum-v1`` env seeded once per
     session; the per-step algorithm is the same compiled code.
     """
-    learn = rule in tab.LEARNING_RULES
+    learn = agent.rule in tab.LEARNING_RULES
     base = env.unwrapped
     for e in range(n_episodes):
         env.reset()
@@ -230,25 +244,23 @@ def run_episodes_gym(
         goal = not (_in_window(0, steps, p.goal_window) and math.hypot(x1, x2) >= p.goal_radius)
         if traj.shape[0] > 0:
             traj[0] = x1, x2
-        ret, n_tutor, n_random = 0.0, 0, 0
+        ret = 0.0
+        out[e, 3:] = 0.0
         for k in range(steps):
-            a, src = tab.select(rule, Q[s], epsilon, epsilon_c, beta, rng)
-            if a == tab.ASK_TUTOR:
-                a = tutor_index(x1, x2, p.K, p.actions)
+            a, src = _select(Q[s], x1, x2, agent, p, rng)
             u = float(p.actions[a])
             env.step(np.array([u], dtype=np.float64))
             th, thd = base.state
             nx1, nx2 = float(angle_normalize(th)), float(thd)
-            r, s = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, alpha, gamma, p)
+            r, s = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p)
             ret += r
-            n_tutor += src == tab.SRC_TUTOR
-            n_random += src == tab.SRC_RANDOM
+            out[e, 3 + src] += 1.0
             if _in_window(k + 1, steps, p.goal_window) and math.hypot(nx1, nx2) >= p.goal_radius:
                 goal = False
             if traj.shape[0] > 0:
                 traj[k + 1] = nx1, nx2
             x1, x2 = nx1, nx2
-        out[e] = ret, steps, goal, n_tutor, n_random
+        out[e, :3] = ret, steps, goal
 
 
 # --- the tutor and the scenario object ---------------------------------------------------------
@@ -313,7 +325,30 @@ class Pendulum:
     def n_states(self) -> int:
         return theta_grid().size * theta_dot_grid().size
 
-    def params(self, tutor: PolePlacementTutor) -> Params:
+    def reward_bounds(self, d_bar: float) -> dict:
+        """U_out, U_in, L_in of (4.4) for reward (3.9) and G = {x : ||x - x*|| < d_bar}.
+
+        Outside G the largest reward puts all of ||x|| >= d_bar on theta_dot: U_out =
+        -0.1 d_bar^2 (for d_bar <= 8); inside G it is 0 at x* with u = 0. For L_in we take, as
+        Section 4.3.1 does, the reward's global minimum -(pi^2 + 0.1 * 8^2 + 0.001 * 2^2), a
+        lower bound of the infimum inside G.
+        """
+        if self.reward != "gym":
+            raise design.DesignError(
+                f"env.reward={self.reward}: mpQL's bounds (4.4) are derived for reward (3.9), "
+                "env.reward=gym"
+            )
+        if not 0.0 < d_bar <= MAX_SPEED:
+            raise design.DesignError(f"d_bar={d_bar}: must lie in (0, {MAX_SPEED}]")
+        return {
+            "U_out": -0.1 * d_bar**2,
+            "U_in": 0.0,
+            "L_in": -(math.pi**2 + 0.1 * MAX_SPEED**2 + 0.001 * MAX_TORQUE**2),
+        }
+
+    def params(self, tutor: PolePlacementTutor, mpql=None, d_bar: float = 0.0) -> Params:
+        """The compiled loops' view; ``mpql`` (a :class:`~ctrl_bench.design.Design`) adds the
+        correction (4.5) on G = {x : ||x|| < d_bar}."""
         return Params(
             theta_mid=midpoints(theta_grid()),
             theta_dot_mid=midpoints(theta_dot_grid()),
@@ -327,6 +362,9 @@ class Pendulum:
             goal_window=int(self.goal_window),
             theta0=float(self.x0[0]),
             theta_dot0=float(self.x0[1]),
+            d_bar=float(d_bar) if mpql is not None else 0.0,
+            c_in=mpql.c_in if mpql is not None else 0.0,
+            c_exit=mpql.c_exit if mpql is not None else 0.0,
         )
 
     def make_tutor(self, K) -> PolePlacementTutor:
