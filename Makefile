@@ -25,13 +25,16 @@ lint: install
 bench: install
 	$(BIN)/python bench/bench_engines.py
 
-# Full-scale Tables 5.1-5.4 (S=10, E=10000, N=400, every row): train, pack into results/tabular/.
+# Full-scale Tables 5.1-5.4 (S=10, E=10000, N=400, every row) into results/tabular/, and the
+# Chapter 4 mpQL study (S=10, E=1000, N=1500) into results/mpql/: train, pack, build.
 reproduce: install
 	bash results/reproduce_tabular.sh
+	bash results/reproduce_mpql.sh
 
-# Rebuild Tables 5.1-5.4 and Figures 5.6-5.7 from the runs committed in results/tabular/runs/.
+# Rebuild every committed table and figure from the runs committed under results/.
 tables: install
 	bash results/build_tabular.sh
+	bash results/build_mpql.sh
 
 # A small but real experiment (about a minute): QL, CTQL, pCTQL; prints Table 5.1.
 demo: install
