@@ -302,14 +302,17 @@ def run(spec: RunSpec, run_dir: str | Path, config: dict, command: list[str] | N
 
 
 def git_commit() -> str | None:
-    """The commit of the checkout this package runs from, with '-dirty' for local changes."""
+    """The commit of the checkout this package runs from, '-dirty' for local changes to it.
+
+    Changes under results/ (regenerated data) do not count as local changes of the code.
+    """
     root = Path(__file__).resolve().parent.parent
     try:
         sha = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":!results"],
             cwd=root,
             capture_output=True,
             text=True,

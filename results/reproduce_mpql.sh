@@ -17,7 +17,7 @@ cat > $DIR/PROVENANCE.md <<TXT
 # Provenance of results/mpql/
 
 - command: \`bash results/reproduce_mpql.sh\`, i.e. \`ctrl-bench run experiment=mpql out=$RAW\`
-- commit: $(git rev-parse HEAD)$( [ -z "$(git status --porcelain --untracked-files=no)" ] || echo " (with local changes)")
+- commit: $(git rev-parse HEAD)$( [ -z "$(git status --porcelain --untracked-files=no -- . ":!results")" ] || echo " (with local changes)")
 - date: $(date -u +%Y-%m-%dT%H:%M:%SZ)
 - wall time of the training: ${wall} s
 - machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores, $(free -g | awk '/Mem:/{print $2}') GiB

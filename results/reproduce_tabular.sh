@@ -20,7 +20,7 @@ cat > $DIR/PROVENANCE.md <<TXT
 - command: \`make reproduce\` (= \`bash results/reproduce_tabular.sh\`), i.e.
   \`ctrl-bench run experiment=table5_1 out=$RAW/table5_1\` then
   \`ctrl-bench run experiment=table5_2 out=$RAW/table5_2\`
-- commit: $(git rev-parse HEAD)$( [ -z "$(git status --porcelain --untracked-files=no)" ] || echo " (with local changes)")
+- commit: $(git rev-parse HEAD)$( [ -z "$(git status --porcelain --untracked-files=no -- . ":!results")" ] || echo " (with local changes)")
 - date: $(date -u +%Y-%m-%dT%H:%M:%SZ)
 - wall time of both experiments (training, 13 runs x 10 sessions): ${wall} s
 - machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores, $(free -g | awk '/Mem:/{print $2}') GiB
