@@ -78,7 +78,7 @@ def random_action(n_actions, rng):
     return a if a < n_actions else n_actions - 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def select(rule, q_row, epsilon, epsilon_c, beta, sigma, rng):
     """Pick who acts and, unless it is the tutor's g(x), which action (eq. 5.1-5.3, 5.8-5.10).
 
@@ -117,7 +117,7 @@ def select(rule, q_row, epsilon, epsilon_c, beta, sigma, rng):
     return ASK_TUTOR, SRC_TUTOR
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def q_update(Q, s, a, r, s_next, alpha, gamma):
     """The Q-learning update of eq. (5.4)-(5.5) on entry (s, a); returns the new value."""
     target = r + gamma * np.max(Q[s_next])

@@ -150,7 +150,7 @@ def tutor_index(x1, x2, K, actions):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p):
     """Reward, next discrete state and Q-update of one step; the engines' common middle."""
     r = reward(p.reward, x1, x2, nx1, nx2, u, p.prize, p.prize_radius)
@@ -194,7 +194,7 @@ def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
             traj[0, 0] = x1
             traj[0, 1] = x2
         ret = 0.0
-        out[e, 3:] = 0.0
+        n_tutor = n_random = n_greedy = n_tutor_random = 0
         for k in range(steps):
             a, src = _select(Q[s], x1, x2, agent, p, rng)
             u = p.actions[a]
@@ -203,7 +203,10 @@ def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
             nx2 = thd
             r, s = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p)
             ret += r
-            out[e, 3 + src] += 1.0
+            n_greedy += src == tab.SRC_GREEDY
+            n_random += src == tab.SRC_RANDOM
+            n_tutor += src == tab.SRC_TUTOR
+            n_tutor_random += src == tab.SRC_TUTOR_RANDOM
             if _in_window(k + 1, steps, p.goal_window) and math.hypot(nx1, nx2) >= p.goal_radius:
                 goal = False
             if traj.shape[0] > 0:
@@ -214,9 +217,14 @@ def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
         out[e, 0] = ret
         out[e, 1] = steps
         out[e, 2] = goal
+        out[e, 3 + tab.SRC_GREEDY] = n_greedy
+        out[e, 3 + tab.SRC_RANDOM] = n_random
+        out[e, 3 + tab.SRC_TUTOR] = n_tutor
+        out[e, 3 + tab.SRC_TUTOR_RANDOM] = n_tutor_random
+        out[e, 3 + tab.SRC_EXPLOIT] = steps - n_greedy - n_random - n_tutor - n_tutor_random
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _select(q_row, x1, x2, agent, p, rng):
     """The agent's choice, with the tutor's g(x) computed only when it is asked for."""
     a, src = tab.select(
