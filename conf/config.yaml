@@ -7,6 +7,7 @@ defaults:
   - _self_
   - optional experiment: null
   - optional row: null     # one row of a thesis table (algo + omega), see conf/row/
+  - override hydra/launcher: local   # multiruns: joblib, one job per core (conf/hydra/launcher/)
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
 
@@ -16,7 +17,9 @@ episodes: 200      # E: episodes per session
 steps: 400         # N: steps per episode
 seed: 0            # root seed; session seeds are spawned from it
 engine: fast       # fast: compiled numba loop | gym: Python loop around gymnasium's env
-jobs: null         # session processes run in parallel; null = one per CPU core
+jobs: null         # session processes in parallel; null = one per core (1 under a parallel launcher)
+session: null      # run only this session index of the S (same seed as in the full run); null = all
+fresh: false       # true: discard what the run directory holds; false: resume it (same config only)
 out: runs/${now:%Y-%m-%d_%H-%M-%S}   # run directory (the sweep root under -m)
 
 hydra:
@@ -29,5 +32,5 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [out, experiment, sessions, episodes, steps, seed, engine, jobs]
+        exclude_keys: [out, experiment, sessions, episodes, steps, seed, engine, jobs, fresh]
   output_subdir: .hydra

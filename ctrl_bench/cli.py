@@ -10,12 +10,14 @@ Bad input gets one line on stderr and exit code 2, before any work starts.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 GROUPS = ("env", "algo", "tutor", "experiment", "row")
 EXIT_USAGE = 2
+EXIT_FAULT = 3  # a numerical fault stopped a session
 # Hydra flags that take a value (so the value is not read as an override).
 _HYDRA_VALUE_FLAGS = {
     "--config-name",
@@ -136,8 +138,23 @@ def _hydra_task(cfg) -> None:
         spec = build_spec(plain)
     except ConfigError as e:
         fail(str(e))
+    # Under a launcher that runs jobs in parallel (joblib, submitit, Ray), each job is one
+    # process: its sessions run one after another unless jobs= says otherwise, and quietly.
+    parallel = str(hc.mode) == "RunMode.MULTIRUN" and not hc.launcher._target_.endswith(
+        "BasicLauncher"
+    )
+    if parallel and spec.jobs is None:
+        spec = dataclasses.replace(spec, jobs=1)
     command = ["ctrl-bench", "run", *hc.overrides.task]
-    summary = runner.run(spec, run_dir, plain, command=command)
+    try:
+        summary = runner.run(
+            spec, run_dir, plain, command=command, fresh=plain["fresh"], quiet=parallel
+        )
+    except runner.RunDirError as e:
+        fail(str(e))
+    except runner.NumericalFault as e:
+        print(f"ctrl-bench: error: {run_dir}: {e}", file=sys.stderr)
+        sys.exit(EXIT_FAULT)
     print(_summary_line(run_dir, summary), flush=True)
 
 

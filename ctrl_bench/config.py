@@ -83,6 +83,9 @@ def validate(cfg: dict) -> None:
     _int(cfg, "seed", 0)
     _choice(cfg, "engine", set(ENGINES))
     _int(cfg, "jobs", 1, optional=True)
+    _int(cfg, "session", 0, cfg["sessions"] - 1, optional=True)
+    if not isinstance(_get(cfg, "fresh"), bool):
+        raise ConfigError("fresh", cfg["fresh"], "true or false")
     out = _get(cfg, "out")
     if not isinstance(out, str) or not out:
         raise ConfigError("out", out, "a directory path")
@@ -167,4 +170,5 @@ def build_spec(cfg: dict) -> RunSpec:
         seed=cfg["seed"],
         engine=cfg["engine"],
         jobs=cfg["jobs"],
+        session=cfg["session"],
     )

@@ -100,6 +100,7 @@ class RunSpec:
     engine: str = "fast"
     jobs: int | None = None
     design: Design | None = None  # mpQL's reward design (Chapter 4)
+    session: int | None = None  # run only this session of the S (a unit of work for a cluster)
 
 
 def session_seeds(seed: int, sessions: int) -> list[np.random.SeedSequence]:
@@ -107,10 +108,19 @@ def session_seeds(seed: int, sessions: int) -> list[np.random.SeedSequence]:
     return np.random.SeedSequence(seed).spawn(sessions)
 
 
-def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None) -> dict:
-    """Train one session and evaluate its greedy policy; returns plain records.
+class NumericalFault(RuntimeError):
+    """A NaN or infinite return or Q-value: the session stops, naming where it happened."""
 
-    :param progress: called with the number of episodes just finished
+
+class RunDirError(ValueError):
+    """The run directory holds another run (a different config): refused."""
+
+
+def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None) -> dict:
+    """Train one session and roll out its final policy; returns raw arrays.
+
+    :param progress: called with (session, number of episodes just finished)
+    :raises NumericalFault: when a return or a Q-value becomes NaN or infinite
     """
     from ctrl_bench.scenarios import pendulum as pend
 
@@ -129,14 +139,20 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
         env.reset(seed=int(env_seed.generate_state(1)[0]))
 
         def episodes_fn(*args):
-            pend.run_episodes_gym(env, *args)
+            return pend.run_episodes_gym(env, *args)
 
         chunk = 5
 
     no_traj = np.zeros((0, 2))
     for start in range(0, spec.episodes, chunk):
         n = min(chunk, spec.episodes - start)
-        episodes_fn(Q, n, spec.steps, agent, p, rng, out[start : start + n], no_traj)
+        bad = episodes_fn(Q, n, spec.steps, agent, p, rng, out[start : start + n], no_traj)
+        if bad >= 0:
+            what = "Q-value" if np.isfinite(out[start + bad, 0]) else "return"
+            raise NumericalFault(
+                f"session {session}, episode {start + bad + 1}: a NaN or infinite {what}; "
+                "the session stops"
+            )
         if progress is not None:
             progress(session, n)
 
@@ -145,9 +161,14 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
     traj = np.zeros((spec.steps + 1, 2))
     ev = np.zeros((1, pend.OUT_COLUMNS))
     episodes_fn(Q, 1, spec.steps, agent.evaluation(), p, rng, ev, traj)
-    errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
-    control = metrics.control_metrics(errors, sc.goal_radius, ev[0, 0])
+    return {"session": session, "out": out, "traj": traj, "greedy_return": float(ev[0, 0])}
 
+
+def session_records(spec: RunSpec, raw: dict) -> dict:
+    """The tidy records of one session: episodes, control metrics, greedy trajectory."""
+    session, out, traj = raw["session"], raw["out"], raw["traj"]
+    errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
+    control = metrics.control_metrics(errors, spec.scenario.goal_radius, raw["greedy_return"])
     counts = out[:, 3:] / out[:, 1:2]
     episodes = pd.DataFrame(
         {
@@ -173,6 +194,85 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
     return {"session": session, "episodes": episodes, "control": control, "greedy": greedy}
 
 
+# --- per-session files: the unit of resume -----------------------------------------------------
+
+SESSIONS_DIR = "sessions"
+
+
+def _session_path(run_dir: Path, session: int) -> Path:
+    return run_dir / SESSIONS_DIR / f"session_{session:04d}.npz"
+
+
+def save_session(run_dir: Path, raw: dict) -> None:
+    def write(tmp: Path):
+        with open(tmp, "wb") as f:
+            np.savez(f, out=raw["out"], traj=raw["traj"], greedy_return=raw["greedy_return"])
+
+    io.atomic_write(_session_path(run_dir, raw["session"]), write)
+
+
+def load_session(run_dir: Path, session: int, spec: RunSpec) -> dict | None:
+    """A finished session's raw arrays, or None when absent or not of this spec's shape."""
+    path = _session_path(run_dir, session)
+    if not path.exists():
+        return None
+    try:
+        with np.load(path) as z:
+            raw = {k: z[k] for k in ("out", "traj", "greedy_return")}
+    except (OSError, ValueError, KeyError):
+        return None  # unreadable: redo it
+    if raw["out"].shape[0] != spec.episodes or raw["traj"].shape[0] != spec.steps + 1:
+        return None
+    return {
+        "session": session,
+        "out": raw["out"],
+        "traj": raw["traj"],
+        "greedy_return": float(raw["greedy_return"]),
+    }
+
+
+IGNORED_FOR_RESUME = ("out", "jobs", "fresh")  # keys that do not change a run's results
+
+
+def _config_diff(old: dict, new: dict, prefix: str = "") -> list[str]:
+    diffs = []
+    for key in sorted(set(old) | set(new)):
+        full = f"{prefix}{key}"
+        if not prefix and key in IGNORED_FOR_RESUME:
+            continue
+        a, b = old.get(key, "<missing>"), new.get(key, "<missing>")
+        if isinstance(a, dict) and isinstance(b, dict):
+            diffs += _config_diff(a, b, prefix=f"{full}.")
+        elif a != b:
+            diffs.append(f"{full}: {a} -> {b}")
+    return diffs
+
+
+def prepare_run_dir(run_dir: Path, config: dict, fresh: bool = False) -> None:
+    """Refuse a directory that holds a run of another config; ``fresh`` clears it instead."""
+    import shutil
+
+    import yaml
+
+    cfg_path = run_dir / "config.yaml"
+    if fresh:
+        shutil.rmtree(run_dir / SESSIONS_DIR, ignore_errors=True)
+        for name in ("episodes.csv", "control.csv", "greedy.csv", "run.json"):
+            (run_dir / name).unlink(missing_ok=True)
+    elif cfg_path.exists():
+        try:
+            old = yaml.safe_load(cfg_path.read_text()) or {}
+        except yaml.YAMLError:
+            old = {}
+        diffs = _config_diff(old, config)
+        if diffs:
+            shown = "; ".join(diffs[:3]) + ("; ..." if len(diffs) > 3 else "")
+            raise RunDirError(
+                f"{run_dir} holds a run with another config ({shown}): choose another out= "
+                "or add fresh=true to start afresh there"
+            )
+
+
 class _QueueProgress:
     """Picklable progress callback that forwards (session, episodes) to the parent process."""
 
@@ -186,16 +286,16 @@ class _QueueProgress:
 class Progress:
     """Sessions and episodes done: a bar on a terminal, silent when stderr is not a TTY."""
 
-    def __init__(self, spec: RunSpec, label: str):
+    def __init__(self, sessions: int, episodes: int, label: str, quiet: bool = False):
         from tqdm import tqdm
 
-        self.sessions = spec.sessions
+        self.sessions = sessions
         self.done = 0
         self.bar = tqdm(
-            total=spec.sessions * spec.episodes,
+            total=sessions * episodes,
             unit="ep",
             desc=label,
-            disable=not sys.stderr.isatty(),
+            disable=quiet or not sys.stderr.isatty(),
             dynamic_ncols=True,
         )
         self._postfix()
@@ -214,19 +314,20 @@ class Progress:
         self.bar.close()
 
 
-def _iter_sessions(spec: RunSpec, seeds, progress: Progress):
-    """Yield session results as they finish, in parallel processes when jobs > 1."""
-    jobs = min(spec.jobs or os.cpu_count() or 1, spec.sessions)
-    if jobs == 1:
-        for i, s in enumerate(seeds):
+def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress):
+    """Yield raw session results as they finish, in parallel processes when jobs > 1.
+
+    :param todo: session index -> its seed sequence
+    """
+    jobs = min(spec.jobs or os.cpu_count() or 1, len(todo))
+    if jobs <= 1:
+        for i, s in todo.items():
             yield run_session(spec, i, s, progress.episodes)
         return
     ctx = mp.get_context("spawn")
     with ctx.Manager() as manager, ProcessPoolExecutor(jobs, mp_context=ctx) as pool:
         q = manager.Queue()
-        pending = {
-            pool.submit(run_session, spec, i, s, _QueueProgress(q)) for i, s in enumerate(seeds)
-        }
+        pending = {pool.submit(run_session, spec, i, s, _QueueProgress(q)) for i, s in todo.items()}
         while pending:
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
             _drain(q, progress)
@@ -244,40 +345,60 @@ def _drain(q, progress: Progress):
         progress.episodes(session, n)
 
 
-def run(spec: RunSpec, run_dir: str | Path, config: dict, command: list[str] | None = None) -> dict:
-    """Run every session of ``spec`` and write the run directory; returns the run summary.
+def run(
+    spec: RunSpec,
+    run_dir: str | Path,
+    config: dict,
+    command: list[str] | None = None,
+    fresh: bool = False,
+    quiet: bool = False,
+) -> dict:
+    """Run the sessions of ``spec`` into ``run_dir``; returns the run summary.
 
-    Files: ``config.yaml`` (the resolved config), ``episodes.csv``, ``control.csv`` and
-    ``run.json`` (provenance and per-session learning metrics), each written atomically.
+    Files: ``config.yaml`` (the resolved config), ``episodes.csv``, ``control.csv``,
+    ``greedy.csv`` and ``run.json`` (provenance and per-session learning metrics), each written
+    atomically, plus ``sessions/session_NNNN.npz`` as each session finishes. Rerunning over the
+    same directory with the same config keeps the finished sessions and runs only the others,
+    so an interrupted run ends with the records an uninterrupted one would have.
+
+    :param fresh: discard what the directory holds and start again
+    :param quiet: no progress bar
+    :raises RunDirError: the directory holds a run of another config (and not ``fresh``)
     """
     import yaml
 
     run_dir = Path(run_dir)
+    prepare_run_dir(run_dir, config, fresh)
     run_dir.mkdir(parents=True, exist_ok=True)
     io.write_text(run_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     started = _dt.datetime.now(_dt.timezone.utc)
     t0 = time.perf_counter()
 
-    progress = Progress(spec, label=run_dir.name)
-    results = {}
+    seeds = session_seeds(spec.seed, spec.sessions)
+    wanted = [spec.session] if spec.session is not None else list(range(spec.sessions))
+    raws = {i: r for i in wanted if (r := load_session(run_dir, i, spec)) is not None}
+    todo = {i: seeds[i] for i in wanted if i not in raws}
+
+    progress = Progress(len(todo), spec.episodes, label=run_dir.name, quiet=quiet)
     try:
-        for res in _iter_sessions(spec, session_seeds(spec.seed, spec.sessions), progress):
-            results[res["session"]] = res
+        for raw in _iter_sessions(spec, todo, progress):
+            save_session(run_dir, raw)
+            raws[raw["session"]] = raw
             progress.session_done()
     finally:
         progress.close()
-    ordered = [results[i] for i in range(spec.sessions)]
+    ordered = [session_records(spec, raws[i]) for i in wanted]
 
     episodes = pd.concat([r["episodes"] for r in ordered], ignore_index=True)
     control = pd.DataFrame([{"session": r["session"], **r["control"]} for r in ordered])
-    control = control[CONTROL_COLUMNS]
-    per_session = []
-    for r in ordered:
-        ep = r["episodes"]
-        per_session.append(
-            {"session": r["session"], **metrics.learning_metrics(ep["return"], ep["goal"])}
-        )
-    wall = time.perf_counter() - t0
+    greedy = pd.concat([r["greedy"] for r in ordered], ignore_index=True)
+    per_session = [
+        {
+            "session": r["session"],
+            **metrics.learning_metrics(r["episodes"]["return"], r["episodes"]["goal"]),
+        }
+        for r in ordered
+    ]
     summary = {
         "command": command if command is not None else sys.argv,
         "git_commit": git_commit(),
@@ -285,17 +406,17 @@ def run(spec: RunSpec, run_dir: str | Path, config: dict, command: list[str] | N
         "machine": machine(),
         "started": started.isoformat(timespec="seconds"),
         "finished": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "wall_seconds": round(wall, 3),
+        "wall_seconds": round(time.perf_counter() - t0, 3),
         "cpu_count": os.cpu_count(),
         "engine": spec.engine,
+        "sessions_resumed": sorted(set(wanted) - set(todo)),
         "spec": asdict(spec),
         "sessions": per_session,
     }
     if spec.design is not None:
         summary["design"] = spec.design.as_dict()
-    greedy = pd.concat([r["greedy"] for r in ordered], ignore_index=True)
     io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS])
-    io.write_csv(run_dir / "control.csv", control)
+    io.write_csv(run_dir / "control.csv", control[CONTROL_COLUMNS])
     io.write_csv(run_dir / "greedy.csv", greedy[GREEDY_COLUMNS])
     io.write_json(run_dir / "run.json", summary)
     return summary

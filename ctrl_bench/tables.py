@@ -172,11 +172,31 @@ def collect(spec: TableSpec, runs: list[Run]) -> dict:
             continue
         df = session_metrics(run)
         df["run"] = str(run.path)
+        df["seed"] = run.config.get("seed")
+        df["episodes"] = run.config.get("episodes")
+        df["steps"] = run.config.get("steps")
         groups.setdefault(key, []).append(df)
-    return {
-        k: pd.concat(v, ignore_index=True)
-        for k, v in sorted(groups.items(), key=lambda kv: (ORDER.get(kv[0][0], 9), kv[0][1] or 0))
-    }
+    out = {}
+    for k, v in sorted(groups.items(), key=lambda kv: (ORDER.get(kv[0][0], 9), kv[0][1] or 0)):
+        df = pd.concat(v, ignore_index=True)
+        _check_pool(row_label(k), df)
+        out[k] = df
+    return out
+
+
+def _check_pool(label: str, df: pd.DataFrame) -> None:
+    """Sessions pooled into one row must be distinct and of one scale."""
+    dup = df[df.duplicated(["seed", "session"], keep=False)]
+    if len(dup):
+        first = dup.iloc[0]
+        runs = sorted(dup[dup["session"] == first["session"]]["run"])
+        raise TableError(
+            f"row {label}: session {first['session']} (seed {first['seed']}) appears twice, in "
+            f"{runs[0]} and {runs[1]}"
+        )
+    if df[["episodes", "steps"]].drop_duplicates().shape[0] > 1:
+        runs = df.drop_duplicates(["episodes", "steps"])["run"].tolist()
+        raise TableError(f"row {label}: runs of different E or N pooled: {runs[0]} and {runs[1]}")
 
 
 # --- the table ---------------------------------------------------------------------------------

@@ -1,6 +1,7 @@
 """Every config option composes; bad input gets one line naming the key and exit code 2."""
 
 import itertools
+from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
@@ -72,13 +73,43 @@ BAD = [
     (["algo=mpql", "env.reward=prize"], "env.reward"),
     (["algo=mpql", "algo.sigma=-10"], "algo.sigma"),
     (["algo=mpql", "algo.k_s=0"], "algo.k_s"),
+    (["algo=mpql", "algo.k_p=-1"], "algo.k_p"),
+    (["algo=mpql", "algo.d_bar=0"], "algo.d_bar"),
+    (["seed=-1"], "seed"),
+    (["out="], "out"),
+    (["algo.gamma=1.5"], "algo.gamma"),
+    (["algo.epsilon=-0.1"], "algo.epsilon"),
+    (["algo.epsilon_c=1"], "algo.epsilon_c"),
+    (["env.prize=-5"], "env.prize"),
+    (["env.prize_radius=0"], "env.prize_radius"),
+    (["env.goal_radius=-1"], "env.goal_radius"),
+    (["env.goal_window=-1"], "env.goal_window"),
+    (["env.x_max=0"], "env.x_max"),
+    (["env.x0=[1]"], "env.x0"),
+    (["tutor.K=[1,2,3]"], "tutor.K"),
+    (["sessions=2", "session=2"], "session"),
+    (["fresh=maybe"], "fresh"),
 ]
+
+
+def test_every_validation_rule_is_tested():
+    """Each key that validate() checks appears in BAD above."""
+    import re
+
+    from ctrl_bench import config
+
+    src = Path(config.__file__).read_text()
+    checked = set(re.findall(r'_(?:int|real|choice)\(cfg, "([a-z_.0-9]+)"', src))
+    checked |= set(re.findall(r'_get\(cfg, "([a-z_.0-9]+)"\)', src))
+    covered = {key for _, key in BAD}
+    covered |= {"env.name", "algo.name"}  # reached as the group choices env= and algo= above
+    assert checked <= covered, checked - covered
 
 
 @pytest.mark.parametrize("args,key", BAD)
 def test_bad_input_exits_2_naming_the_key(args, key, capsys, tmp_path):
     with pytest.raises(SystemExit) as exc:
-        cli.main(["run", *args, f"out={tmp_path}/run"])
+        cli.main(["run", f"out={tmp_path}/run", *args])
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("ctrl-bench: error:")

@@ -159,9 +159,8 @@ def transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p):
             math.hypot(x1, x2) < p.d_bar, math.hypot(nx1, nx2) < p.d_bar, p.c_in, p.c_exit
         )
     s_next = state_index(nx1, nx2, p)
-    if learn:
-        tab.q_update(Q, s, a, r, s_next, agent.alpha, agent.gamma)
-    return r, s_next
+    v = tab.q_update(Q, s, a, r, s_next, agent.alpha, agent.gamma) if learn else 0.0
+    return r, s_next, v
 
 
 @njit(cache=True)
@@ -179,7 +178,8 @@ def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
 
     ``out`` is an (n_episodes, OUT_COLUMNS) array receiving return, length, goal and the step
     count of each action source; ``traj`` an (steps + 1, 2) array receiving x_k of the last
-    episode (or empty).
+    episode (or empty). Returns the index of the first episode whose return or a Q-value
+    became NaN or infinite (the loop stops there), or -1.
     """
     r_ = agent.rule
     learn = r_ == tab.QL or r_ == tab.CTQL or r_ == tab.PCTQL or r_ == tab.MPQL
@@ -194,6 +194,7 @@ def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
             traj[0, 0] = x1
             traj[0, 1] = x2
         ret = 0.0
+        finite = True
         n_tutor = n_random = n_greedy = n_tutor_random = 0
         for k in range(steps):
             a, src = _select(Q[s], x1, x2, agent, p, rng)
@@ -201,8 +202,9 @@ def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
             th, thd = pendulum_step(th, thd, u)
             nx1 = angle_normalize(th)
             nx2 = thd
-            r, s = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p)
+            r, s, v = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p)
             ret += r
+            finite &= np.isfinite(v)
             n_greedy += src == tab.SRC_GREEDY
             n_random += src == tab.SRC_RANDOM
             n_tutor += src == tab.SRC_TUTOR
@@ -222,6 +224,9 @@ def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
         out[e, 3 + tab.SRC_TUTOR] = n_tutor
         out[e, 3 + tab.SRC_TUTOR_RANDOM] = n_tutor_random
         out[e, 3 + tab.SRC_EXPLOIT] = steps - n_greedy - n_random - n_tutor - n_tutor_random
+        if not (finite and np.isfinite(ret)):
+            return e
+    return -1
 
 
 @njit(cache=True, inline="always")
@@ -252,7 +257,7 @@ def run_episodes_gym(env, Q, n_episodes, steps, agent, p, rng, out, traj):
         goal = not (_in_window(0, steps, p.goal_window) and math.hypot(x1, x2) >= p.goal_radius)
         if traj.shape[0] > 0:
             traj[0] = x1, x2
-        ret = 0.0
+        ret, finite = 0.0, True
         out[e, 3:] = 0.0
         for k in range(steps):
             a, src = _select(Q[s], x1, x2, agent, p, rng)
@@ -260,8 +265,9 @@ def run_episodes_gym(env, Q, n_episodes, steps, agent, p, rng, out, traj):
             env.step(np.array([u], dtype=np.float64))
             th, thd = base.state
             nx1, nx2 = float(angle_normalize(th)), float(thd)
-            r, s = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p)
+            r, s, v = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p)
             ret += r
+            finite = finite and math.isfinite(v)
             out[e, 3 + src] += 1.0
             if _in_window(k + 1, steps, p.goal_window) and math.hypot(nx1, nx2) >= p.goal_radius:
                 goal = False
@@ -269,6 +275,9 @@ def run_episodes_gym(env, Q, n_episodes, steps, agent, p, rng, out, traj):
                 traj[k + 1] = nx1, nx2
             x1, x2 = nx1, nx2
         out[e, :3] = ret, steps, goal
+        if not (finite and math.isfinite(ret)):
+            return e
+    return -1
 
 
 # --- the tutor and the scenario object ---------------------------------------------------------
