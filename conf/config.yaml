@@ -14,7 +14,7 @@ defaults:
 omega: 0.01        # pCTQL: probability of the tutor's action g(x), eq. (5.10); unused by the other algos
 sessions: 2        # S: independent sessions, each with its own seed and a fresh Q-table
 episodes: 200      # E: episodes per session
-steps: 400         # N: steps per episode
+steps: ${env.steps}  # N: steps per episode (the env's default)
 seed: 0            # root seed; session seeds are spawned from it
 engine: fast       # fast: compiled numba loop | gym: Python loop around gymnasium's env
 jobs: null         # session processes in parallel; null = one per core (1 under a parallel launcher)

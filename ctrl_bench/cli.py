@@ -237,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--output", "-o", type=Path, help="write to this file instead of stdout")
     p = sub.add_parser("plot", help="draw a thesis figure from run directories")
     p.add_argument("figure", choices=sorted(plots.FIGURES), help="figure number")
-    p.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
+    p.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
     p.add_argument("--output", "-o", type=Path, help="PNG file (default: fig<N>.png in --runs)")
     ns = ap.parse_args(argv)
     if ns.command == "table":

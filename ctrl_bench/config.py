@@ -10,7 +10,8 @@ import numbers
 
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.design import Design, DesignError, minimal_performance_design
-from ctrl_bench.runner import ENGINES, RunSpec, TabularAgent
+from ctrl_bench.runner import ENGINES, DeepAgent, RunSpec, TabularAgent
+from ctrl_bench.scenarios.lunar import Lunar
 from ctrl_bench.scenarios.pendulum import REWARDS, Pendulum
 
 
@@ -72,10 +73,18 @@ def _choice(cfg, key, allowed):
         raise ConfigError(key, v, "one of " + ", ".join(sorted(allowed)))
 
 
+ENVS = {"pendulum", "lunar"}
+DEEP_ALGOS = {"dqn", "ctdqn"}
+
+
 def validate(cfg: dict) -> None:
     """Raise :class:`ConfigError` for the first key whose value is not allowed."""
-    _choice(cfg, "env.name", {"pendulum"})
-    _choice(cfg, "algo.name", set(tab.RULES))
+    _choice(cfg, "env.name", ENVS)
+    _choice(cfg, "algo.name", set(tab.RULES) | DEEP_ALGOS)
+    env, algo = cfg["env"]["name"], cfg["algo"]["name"]
+    deep = algo in DEEP_ALGOS
+    if env == "lunar" and not deep:
+        raise ConfigError("algo", algo, "env=lunar runs deep agents only: dqn or ctdqn")
     _real(cfg, "omega", 0.0, 1.0)
     _int(cfg, "sessions", 1)
     _int(cfg, "episodes", 1)
@@ -89,7 +98,32 @@ def validate(cfg: dict) -> None:
     out = _get(cfg, "out")
     if not isinstance(out, str) or not out:
         raise ConfigError("out", out, "a directory path")
+    if deep:
+        _validate_deep(cfg)
+    else:
+        _validate_tabular(cfg)
+    if env == "pendulum":
+        _validate_pendulum(cfg)
+    else:
+        _real(cfg, "env.goal_return", -float("inf"), float("inf"))
+        _real(cfg, "tutor.T", 0.0, float("inf"), lo_open=True)
+        _real(cfg, "tutor.m", 0.0, float("inf"), lo_open=True)
+    K = _get(cfg, "tutor.K")
+    rows, cols = (2, 4) if env == "lunar" else (1, 2)
+    if not _is_matrix(K, rows, cols):
+        shape = "a 2 x 4 matrix [[...], [...]]" if env == "lunar" else "a list of 2 numbers"
+        raise ConfigError("tutor.K", K, shape)
 
+
+def _is_matrix(K, rows: int, cols: int) -> bool:
+    if rows == 1:
+        return isinstance(K, (list, tuple)) and len(K) == cols and all(map(_is_real, K))
+    return (
+        isinstance(K, (list, tuple)) and len(K) == rows and all(_is_matrix(r, 1, cols) for r in K)
+    )
+
+
+def _validate_tabular(cfg: dict) -> None:
     _real(cfg, "algo.alpha", 0.0, 1.0, lo_open=True)
     _real(cfg, "algo.gamma", 0.0, 1.0, lo_open=True)
     _real(cfg, "algo.epsilon", 0.0, 1.0)
@@ -99,16 +133,6 @@ def validate(cfg: dict) -> None:
         raise ConfigError(
             "omega", cfg["omega"], f"pCTQL needs omega <= 1 - algo.epsilon_c = {1 - eps_c:g}"
         )
-
-    _choice(cfg, "env.reward", set(REWARDS))
-    _real(cfg, "env.prize", 0.0, float("inf"))
-    _real(cfg, "env.prize_radius", 0.0, float("inf"), lo_open=True)
-    _real(cfg, "env.goal_radius", 0.0, float("inf"), lo_open=True)
-    _int(cfg, "env.goal_window", 0)  # a window longer than N covers the whole episode
-    _real(cfg, "env.x_max", 0.0, float("inf"), lo_open=True)
-    x0 = _get(cfg, "env.x0")
-    if not (isinstance(x0, (list, tuple)) and len(x0) == 2 and all(map(_is_real, x0))):
-        raise ConfigError("env.x0", x0, "a list of 2 numbers [theta, theta_dot]")
     if cfg["algo"]["name"] == "mpql":
         _real(cfg, "algo.d_bar", 0.0, 8.0, lo_open=True)
         _int(cfg, "algo.k_s", 1)
@@ -120,13 +144,44 @@ def validate(cfg: dict) -> None:
             _mpql_design(cfg)
         except DesignError as e:
             raise ConfigError("algo.sigma", cfg["algo"]["sigma"], str(e)) from None
-    K = _get(cfg, "tutor.K")
-    if not (isinstance(K, (list, tuple)) and len(K) == 2 and all(map(_is_real, K))):
-        raise ConfigError("tutor.K", K, "a list of 2 numbers")
 
 
-def _scenario(cfg: dict) -> Pendulum:
-    env = {k: v for k, v in cfg["env"].items() if k != "name"}
+def _validate_deep(cfg: dict) -> None:
+    arch = _get(cfg, "algo.net_arch")
+    if not (isinstance(arch, (list, tuple)) and arch and all(_is_int(n) and n > 0 for n in arch)):
+        raise ConfigError("algo.net_arch", arch, "a list of positive layer sizes")
+    _real(cfg, "algo.learning_rate", 0.0, 1.0, lo_open=True)
+    _real(cfg, "algo.gamma", 0.0, 1.0, lo_open=True)
+    _real(cfg, "algo.epsilon", 0.0, 1.0)
+    _int(cfg, "algo.buffer_size", 1)
+    _int(cfg, "algo.batch_size", 1)
+    _int(cfg, "algo.learning_starts", 0)
+    _int(cfg, "algo.snapshot_episode", 1)
+    if cfg["engine"] != "fast":
+        raise ConfigError(
+            "engine", cfg["engine"], "deep agents run on gymnasium: leave engine=fast"
+        )
+
+
+def _validate_pendulum(cfg: dict) -> None:
+    _choice(cfg, "env.reward", set(REWARDS))
+    _real(cfg, "env.prize", 0.0, float("inf"))
+    _real(cfg, "env.prize_radius", 0.0, float("inf"), lo_open=True)
+    _real(cfg, "env.goal_radius", 0.0, float("inf"), lo_open=True)
+    _int(cfg, "env.goal_window", 0)  # a window longer than N covers the whole episode
+    _real(cfg, "env.x_max", 0.0, float("inf"), lo_open=True)
+    x0 = _get(cfg, "env.x0")
+    if not (isinstance(x0, (list, tuple)) and len(x0) == 2 and all(map(_is_real, x0))):
+        raise ConfigError("env.x0", x0, "a list of 2 numbers [theta, theta_dot]")
+
+
+PENDULUM_KEYS = ("reward", "prize", "prize_radius", "goal_radius", "goal_window", "x0", "x_max")
+
+
+def _scenario(cfg: dict) -> Pendulum | Lunar:
+    if cfg["env"]["name"] == "lunar":
+        return Lunar(goal_return=float(cfg["env"]["goal_return"]))
+    env = {k: cfg["env"][k] for k in PENDULUM_KEYS}
     env["x0"] = tuple(float(v) for v in env["x0"])
     return Pendulum(**env)
 
@@ -147,6 +202,8 @@ def build_spec(cfg: dict) -> RunSpec:
     """Typed run objects from a validated config dict."""
     validate(cfg)
     algo = cfg["algo"]
+    if algo["name"] in DEEP_ALGOS:
+        return _deep_spec(cfg)
     mpql = algo["name"] == "mpql"
     return RunSpec(
         scenario=_scenario(cfg),
@@ -164,6 +221,37 @@ def build_spec(cfg: dict) -> RunSpec:
         ),
         design=_mpql_design(cfg) if mpql else None,
         K=tuple(float(k) for k in cfg["tutor"]["K"]),
+        sessions=cfg["sessions"],
+        episodes=cfg["episodes"],
+        steps=cfg["steps"],
+        seed=cfg["seed"],
+        engine=cfg["engine"],
+        jobs=cfg["jobs"],
+        session=cfg["session"],
+    )
+
+
+def _deep_spec(cfg: dict) -> RunSpec:
+    algo, tutor = cfg["algo"], cfg["tutor"]
+    K = tutor["K"]
+    K = tuple(tuple(float(v) for v in row) for row in K) if isinstance(K[0], list) else tuple(K)
+    extra = {k: float(tutor[k]) for k in ("T", "m") if k in tutor}
+    return RunSpec(
+        scenario=_scenario(cfg),
+        agent=DeepAgent(
+            name=algo["name"],
+            omega=float(cfg["omega"]) if algo["name"] == "ctdqn" else 0.0,
+            net_arch=tuple(int(n) for n in algo["net_arch"]),
+            learning_rate=float(algo["learning_rate"]),
+            gamma=float(algo["gamma"]),
+            epsilon=float(algo["epsilon"]),
+            buffer_size=int(algo["buffer_size"]),
+            batch_size=int(algo["batch_size"]),
+            learning_starts=int(algo["learning_starts"]),
+            snapshot_episode=int(algo["snapshot_episode"]),
+        ),
+        K=K,
+        tutor_kwargs=extra,
         sessions=cfg["sessions"],
         episodes=cfg["episodes"],
         steps=cfg["steps"],

@@ -3,7 +3,9 @@
 - 4.1: mpQL's share of exploratory steps per episode, mean ± std across sessions;
 - 4.2: distance of mpQL's greedy trajectories from the goal, mean ± 2 std across sessions;
 - 5.6: return per episode (moving average), QL / CTQL / pCTQL (omega = 0.01), reward (3.8);
-- 5.7: tutor share per episode (moving average), CTQL / pCTQL (omega = 0.01), reward (3.8).
+- 5.7: tutor share per episode (moving average), CTQL / pCTQL (omega = 0.01), reward (3.8);
+- 5.8 and 5.10: return per episode of DQN and CT-DQN, pendulum (window 10) and lander (100);
+- 5.9: the lander under the tutor alone and without control (no runs needed).
 """
 
 from __future__ import annotations
@@ -26,10 +28,12 @@ def smoothed(episodes: pd.DataFrame, column: str, window: int = WINDOW) -> pd.Da
     return pd.DataFrame({"mean": ma.mean(axis=1), "std": ma.std(axis=1, ddof=1).fillna(0.0)})
 
 
-def _select(runs, wanted, reward=None):
+def _select(runs, wanted, reward=None, env="pendulum"):
     """Runs grouped by the wanted (algo, omega) rows; omega None matches any."""
     found = {}
     for run in runs:
+        if run.config["env"].get("name") != env:
+            continue
         if reward is not None and run.config["env"].get("reward") != reward:
             continue
         key = row_key(run.config)
@@ -44,20 +48,32 @@ def _band(ax, x, mean, spread, label):
     ax.fill_between(x, mean - spread, mean + spread, alpha=0.25)
 
 
-def _per_episode(figure, runs, column, ylabel, wanted, title, ax, scale=1.0):
-    found = _select(runs, wanted, reward="prize")
+def _per_episode(
+    figure,
+    runs,
+    column,
+    ylabel,
+    wanted,
+    title,
+    ax,
+    scale=1.0,
+    reward="prize",
+    env="pendulum",
+    window=WINDOW,
+):
+    found = _select(runs, wanted, reward=reward, env=env)
     if not found:
-        raise TableError(f"no runs for Figure {figure} (env.reward=prize, rows {wanted})")
+        raise TableError(f"no runs for Figure {figure} (env={env}, reward={reward}, {wanted})")
     for w in wanted:
         if w in found:
             ep = pd.concat([r.episodes for r in found[w]], ignore_index=True)
-            s = smoothed(ep, column)
+            s = smoothed(ep, column, window)
             _band(ax, s.index.to_numpy(), scale * s["mean"], scale * s["std"], row_label(w))
     ax.set_xlabel("episode")
     ax.set_ylabel(ylabel)
     ax.set_title(
         f"Figure {figure}: {title}\n"
-        f"moving average of {WINDOW} episodes, mean ± std across sessions",
+        f"moving average of {window} episodes, mean ± std across sessions",
         fontsize=10,
     )
     ax.legend()
@@ -86,6 +102,76 @@ def fig_5_7(runs, ax):
         ax,
         scale=100.0,
     )
+
+
+DEEP_ROWS = [("dqn", None), ("ctdqn", 0.01), ("ctdqn", 0.05), ("ctdqn", 0.1)]
+
+
+def fig_5_8(runs, ax):
+    _per_episode(
+        "5.8",
+        runs,
+        "return",
+        "J_e (return per episode)",
+        DEEP_ROWS,
+        "Return per episode, pendulum, DQN and CT-DQN",
+        ax,
+        reward="gym",
+        window=10,
+    )
+
+
+def fig_5_10(runs, ax):
+    _per_episode(
+        "5.10",
+        runs,
+        "return",
+        "J_e (return per episode)",
+        DEEP_ROWS,
+        "Return per episode, lunar lander, DQN and CT-DQN",
+        ax,
+        reward=None,
+        env="lunar",
+    )
+
+
+def fig_5_9(runs, ax, velocities=((-2.0, 0.0), (-1.0, -1.0), (0.0, -2.0), (1.0, -1.0), (2.0, 0.0))):
+    """The lander under the tutor alone (solid) and with no control (dotted), one colour per
+    initial velocity, on one fixed ground (seed 0); ``runs`` is not used."""
+    import matplotlib.pyplot as plt
+
+    from ctrl_bench.scenarios import lunar
+
+    fig = ax.figure
+    fig.set_size_inches(11, 4)
+    ax.remove()
+    ax_xy, ax_v = fig.subplots(1, 2)
+    tutor = lunar.LunarTutor([[470, 474.7, 0, 0], [0, 0, 470, 474.7]])
+    env = lunar.Lunar().make_deep_env(1000)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, v0 in enumerate(velocities):
+        for policy, style in ((tutor, "-"), (lambda obs: lunar.NOOP, ":")):
+            xy, speed = lunar.rollout(env, policy, seed=0, velocity=v0)
+            ax_xy.plot(xy[:, 0], xy[:, 1], style, color=colors[i % len(colors)], lw=1.2)
+            ax_v.plot(
+                np.arange(len(speed)),
+                speed,
+                style,
+                color=colors[i % len(colors)],
+                lw=1.2,
+                label=f"v0 = {v0}" if style == "-" else None,
+            )
+    ax_xy.plot([-0.2, 0.2], [0, 0], "k", lw=3)
+    ax_xy.set_xlabel("x")
+    ax_xy.set_ylabel("y")
+    ax_xy.set_title("(a) trajectories: tutor alone (solid), no control (dotted)", fontsize=10)
+    ax_v.set_xlabel("step")
+    ax_v.set_ylabel("|v|")
+    ax_v.set_title("(b) linear speed", fontsize=10)
+    ax_v.legend(fontsize=8)
+    for a in (ax_xy, ax_v):
+        a.grid(alpha=0.3)
+    fig.suptitle("Figure 5.9: the lander under the tutor alone and without control", fontsize=11)
 
 
 def _mpql_runs(figure, runs):
@@ -146,7 +232,16 @@ def fig_4_2(runs, ax):
     ax.legend()
 
 
-FIGURES = {"4.1": fig_4_1, "4.2": fig_4_2, "5.6": fig_5_6, "5.7": fig_5_7}
+FIGURES = {
+    "4.1": fig_4_1,
+    "4.2": fig_4_2,
+    "5.6": fig_5_6,
+    "5.7": fig_5_7,
+    "5.8": fig_5_8,
+    "5.9": fig_5_9,
+    "5.10": fig_5_10,
+}
+NEEDS_NO_RUNS = ("5.9",)
 
 
 def render(figure: str, root: Path, output: Path | None = None) -> Path:
@@ -155,14 +250,15 @@ def render(figure: str, root: Path, output: Path | None = None) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = find_runs(Path(root))
+    runs = [] if figure in NEEDS_NO_RUNS else find_runs(Path(root))
     fig, ax = plt.subplots(figsize=(7, 4))
     try:
         FIGURES[figure](runs, ax)
     except TableError as e:
         plt.close(fig)
         raise TableError(f"{root}: {e}") from None
-    ax.grid(alpha=0.3)
+    if figure not in NEEDS_NO_RUNS:
+        ax.grid(alpha=0.3)
     fig.tight_layout()
     output = Path(output) if output else Path(root) / f"fig{figure.replace('.', '_')}.png"
     output.parent.mkdir(parents=True, exist_ok=True)

@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +20,7 @@ import pandas as pd
 from ctrl_bench import io, metrics
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.design import Design
+from ctrl_bench.scenarios.lunar import Lunar
 from ctrl_bench.scenarios.pendulum import Pendulum
 
 ENGINES = ("fast", "gym")
@@ -34,7 +35,8 @@ EPISODE_COLUMNS = [
     "explore_share",
 ]
 CONTROL_COLUMNS = ["session", "k_s", "e_s", "J_greedy"]
-GREEDY_COLUMNS = ["session", "k", "theta", "theta_dot", "error"]
+# the final policy's rollout: x1, x2 = (theta, theta_dot) on the pendulum, (x, y) on the lander
+GREEDY_COLUMNS = ["session", "k", "x1", "x2", "error"]
 
 
 @dataclass(frozen=True)
@@ -87,12 +89,40 @@ class TabularAgent:
 
 
 @dataclass(frozen=True)
+class DeepAgent:
+    """DQN or CT-DQN on stable-baselines3 (Section 5.3, Appendix A.1).
+
+    :param name: dqn or ctdqn (dqn is ctdqn with omega = 0)
+    :param omega: probability of the tutor's action at a training step (5.10)
+    :param net_arch: hidden layer sizes of the Q-network (ReLU)
+    :param learning_rate: Adam learning rate
+    :param gamma: discount factor
+    :param epsilon: epsilon^rl, constant
+    :param buffer_size: replay buffer size N_b
+    :param batch_size: minibatch sampled at every step
+    :param learning_starts: steps of random actions before learning (the thesis has none: 0)
+    :param snapshot_episode: the greedy policy's control metrics are taken after this episode
+    """
+
+    name: str
+    omega: float
+    net_arch: tuple[int, ...]
+    learning_rate: float
+    gamma: float
+    epsilon: float
+    buffer_size: int
+    batch_size: int
+    learning_starts: int
+    snapshot_episode: int
+
+
+@dataclass(frozen=True)
 class RunSpec:
     """One run: a scenario, an agent, a tutor gain and the runner's settings."""
 
-    scenario: Pendulum
-    agent: TabularAgent
-    K: tuple[float, ...]
+    scenario: Pendulum | Lunar
+    agent: TabularAgent | DeepAgent
+    K: tuple
     sessions: int
     episodes: int
     steps: int
@@ -101,6 +131,7 @@ class RunSpec:
     jobs: int | None = None
     design: Design | None = None  # mpQL's reward design (Chapter 4)
     session: int | None = None  # run only this session of the S (a unit of work for a cluster)
+    tutor_kwargs: dict = field(default_factory=dict)  # the tutor's model constants (lunar: T, m)
 
 
 def session_seeds(seed: int, sessions: int) -> list[np.random.SeedSequence]:
@@ -122,6 +153,8 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
     :param progress: called with (session, number of episodes just finished)
     :raises NumericalFault: when a return or a Q-value becomes NaN or infinite
     """
+    if isinstance(spec.agent, DeepAgent):
+        return run_deep_session(spec, session, seed, progress)
     from ctrl_bench.scenarios import pendulum as pend
 
     agent_seed, env_seed = seed.spawn(2)
@@ -161,19 +194,95 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
     traj = np.zeros((spec.steps + 1, 2))
     ev = np.zeros((1, pend.OUT_COLUMNS))
     episodes_fn(Q, 1, spec.steps, agent.evaluation(), p, rng, ev, traj)
-    return {"session": session, "out": out, "traj": traj, "greedy_return": float(ev[0, 0])}
+    errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
+    control = metrics.control_metrics(errors, sc.goal_radius, float(ev[0, 0]))
+    return _raw(session, out, np.column_stack([traj, errors]), control)
+
+
+def _raw(session: int, out: np.ndarray, traj: np.ndarray, control: dict) -> dict:
+    """A session's raw results: per-episode array, greedy trajectory (x1, x2, error), control."""
+    ctrl = np.array([np.nan if control[k] is None else control[k] for k in CONTROL_COLUMNS[1:]])
+    return {"session": session, "out": out, "traj": traj, "control": ctrl}
+
+
+def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None):
+    """Train DQN / CT-DQN for E episodes; control metrics of the greedy snapshot (A.1, 5.4)."""
+    import torch
+
+    from ctrl_bench.agents.ctdqn import CTDQN, EpisodeRecorder, EpisodeTargetUpdate
+    from ctrl_bench.scenarios import pendulum as pend
+
+    torch.set_num_threads(1)  # one thread per session process
+    a, sc = spec.agent, spec.scenario
+    model_seed, eval_seed = (int(v) for v in seed.generate_state(2) % (2**31))
+    if isinstance(sc, Pendulum):
+        env, eval_env = pend.make_deep_env(sc, spec.steps), pend.make_deep_env(sc, spec.steps)
+        tutor = pend.ObservationTutor(sc.make_tutor(spec.K))
+
+        def evaluate(model):
+            return pend.evaluate_deep(sc, model, eval_env, spec.steps, eval_seed)
+    else:
+        env, eval_env = sc.make_deep_env(spec.steps), sc.make_deep_env(spec.steps)
+        tutor = sc.make_tutor(spec.K, **spec.tutor_kwargs)
+
+        def evaluate(model):
+            return sc.evaluate_deep(model, eval_env, spec.steps, eval_seed)
+
+    model = CTDQN(
+        "MlpPolicy",
+        env,
+        tutor=tutor,
+        omega=a.omega,
+        learning_rate=a.learning_rate,
+        buffer_size=a.buffer_size,
+        learning_starts=a.learning_starts,
+        batch_size=a.batch_size,
+        gamma=a.gamma,
+        train_freq=1,  # a minibatch at every step (A.1)
+        gradient_steps=1,
+        target_update_interval=2**62,  # the target is updated per episode, by a callback
+        exploration_initial_eps=a.epsilon,  # constant epsilon^rl
+        exploration_final_eps=a.epsilon,
+        policy_kwargs={"net_arch": list(a.net_arch)},
+        seed=model_seed,
+        device="cpu",
+        verbose=0,
+    )
+    snapshot = {}
+
+    def on_episode(e, rec):
+        if not np.isfinite(rec.out[e - 1, 0]):
+            raise NumericalFault(f"session {session}, episode {e}: a NaN or infinite return")
+        if not all(torch.isfinite(w).all() for w in model.q_net.parameters()):
+            raise NumericalFault(
+                f"session {session}, episode {e}: a NaN or infinite Q-network weight (the loss "
+                "diverged); the session stops"
+            )
+        if e == a.snapshot_episode:
+            snapshot["control"], snapshot["traj"] = evaluate(model)
+        if progress is not None:
+            progress(session, 1)
+
+    rec = EpisodeRecorder(spec.episodes, tab.N_SOURCES, on_episode)
+    model.learn(total_timesteps=spec.episodes * spec.steps, callback=[EpisodeTargetUpdate(), rec])
+    if not snapshot:  # fewer episodes than the snapshot episode: the final policy
+        snapshot["control"], snapshot["traj"] = evaluate(model)
+    return _raw(session, rec.out, snapshot["traj"], snapshot["control"])
 
 
 def session_records(spec: RunSpec, raw: dict) -> dict:
     """The tidy records of one session: episodes, control metrics, greedy trajectory."""
     session, out, traj = raw["session"], raw["out"], raw["traj"]
-    errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
-    control = metrics.control_metrics(errors, spec.scenario.goal_radius, raw["greedy_return"])
+    control = {
+        k: (None if np.isnan(v) else (int(v) if k == "k_s" else float(v)))
+        for k, v in zip(CONTROL_COLUMNS[1:], raw["control"], strict=True)
+    }
+    n = int(out.shape[0])
     counts = out[:, 3:] / out[:, 1:2]
     episodes = pd.DataFrame(
         {
             "session": session,
-            "episode": np.arange(1, spec.episodes + 1),
+            "episode": np.arange(1, n + 1),
             "return": out[:, 0],
             "length": out[:, 1].astype(np.int64),
             "goal": out[:, 2].astype(np.int64),
@@ -185,10 +294,10 @@ def session_records(spec: RunSpec, raw: dict) -> dict:
     greedy = pd.DataFrame(
         {
             "session": session,
-            "k": np.arange(spec.steps + 1),
-            "theta": traj[:, 0],
-            "theta_dot": traj[:, 1],
-            "error": errors,
+            "k": np.arange(traj.shape[0]),
+            "x1": traj[:, 0],
+            "x2": traj[:, 1],
+            "error": traj[:, 2],
         }
     )
     return {"session": session, "episodes": episodes, "control": control, "greedy": greedy}
@@ -206,7 +315,7 @@ def _session_path(run_dir: Path, session: int) -> Path:
 def save_session(run_dir: Path, raw: dict) -> None:
     def write(tmp: Path):
         with open(tmp, "wb") as f:
-            np.savez(f, out=raw["out"], traj=raw["traj"], greedy_return=raw["greedy_return"])
+            np.savez(f, out=raw["out"], traj=raw["traj"], control=raw["control"])
 
     io.atomic_write(_session_path(run_dir, raw["session"]), write)
 
@@ -218,17 +327,12 @@ def load_session(run_dir: Path, session: int, spec: RunSpec) -> dict | None:
         return None
     try:
         with np.load(path) as z:
-            raw = {k: z[k] for k in ("out", "traj", "greedy_return")}
+            raw = {k: z[k] for k in ("out", "traj", "control")}
     except (OSError, ValueError, KeyError):
-        return None  # unreadable: redo it
-    if raw["out"].shape[0] != spec.episodes or raw["traj"].shape[0] != spec.steps + 1:
+        return None  # unreadable or of an older layout: redo it
+    if raw["out"].shape[0] != spec.episodes or raw["traj"].shape != (spec.steps + 1, 3):
         return None
-    return {
-        "session": session,
-        "out": raw["out"],
-        "traj": raw["traj"],
-        "greedy_return": float(raw["greedy_return"]),
-    }
+    return {"session": session, **raw}
 
 
 IGNORED_FOR_RESUME = ("out", "jobs", "fresh")  # keys that do not change a run's results
@@ -373,6 +477,7 @@ def run(
     io.write_text(run_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     started = _dt.datetime.now(_dt.timezone.utc)
     t0 = time.perf_counter()
+    commit = git_commit()  # the code as it was when this run started
 
     seeds = session_seeds(spec.seed, spec.sessions)
     wanted = [spec.session] if spec.session is not None else list(range(spec.sessions))
@@ -401,7 +506,7 @@ def run(
     ]
     summary = {
         "command": command if command is not None else sys.argv,
-        "git_commit": git_commit(),
+        "git_commit": commit,
         "versions": package_versions(),
         "machine": machine(),
         "started": started.isoformat(timespec="seconds"),

@@ -26,9 +26,9 @@ class TableError(ValueError):
 @dataclass(frozen=True)
 class TableSpec:
     title: str
-    kind: str  # "learning" or "control"
+    kind: str  # a key of METRICS
     env: str
-    reward: str
+    reward: str | None  # the pendulum's reward variant; None where the env has one reward
     algos: tuple[str, ...]
     baseline: str = "ql"
 
@@ -73,8 +73,18 @@ METRICS = {
         ("J_greedy", "J^pi_g", 0),
     ],
 }
-LABELS = {"ql": "QL", "ctql": "CTQL", "pctql": "pCTQL", "tutor": "Tutor alone", "random": "Random"}
-ORDER = {"ql": 0, "ctql": 1, "pctql": 2, "tutor": 3, "random": 4}
+LABELS = {
+    "ql": "QL",
+    "ctql": "CTQL",
+    "pctql": "pCTQL",
+    "tutor": "Tutor alone",
+    "random": "Random",
+    "mpql": "mpQL",
+    "dqn": "DQN",
+    "ctdqn": "CT-DQN",
+}
+ORDER = {"ql": 0, "ctql": 1, "pctql": 2, "tutor": 3, "random": 4, "mpql": 5, "dqn": 6, "ctdqn": 7}
+OMEGA_ALGOS = ("pctql", "ctdqn")  # rows that differ by omega
 
 
 # --- loading -----------------------------------------------------------------------------------
@@ -132,7 +142,7 @@ def find_runs(root: Path) -> list[Run]:
 
 def row_key(config: dict) -> tuple[str, float | None]:
     algo = config["algo"]["name"]
-    return algo, (float(config["omega"]) if algo == "pctql" else None)
+    return algo, (float(config["omega"]) if algo in OMEGA_ALGOS else None)
 
 
 def row_label(key: tuple[str, float | None]) -> str:
@@ -165,7 +175,7 @@ def collect(spec: TableSpec, runs: list[Run]) -> dict:
     groups: dict = {}
     for run in runs:
         env = run.config["env"]
-        if env.get("name") != spec.env or env.get("reward") != spec.reward:
+        if env.get("name") != spec.env or (spec.reward and env.get("reward") != spec.reward):
             continue
         key = row_key(run.config)
         if key[0] not in spec.algos:
@@ -246,6 +256,7 @@ def build(table: str, root: Path) -> pd.DataFrame:
                     "std": std,
                     "p_value": p,
                     "significant": p is not None and p < ALPHA,
+                    "thesis_printed": bool(len(pap)),
                     "thesis_mean": pap["mean"].iloc[0] if len(pap) else None,
                     "thesis_std": pap["std"].iloc[0] if len(pap) else None,
                     "thesis_bold": bool(pap["bold"].iloc[0]) if len(pap) else False,
@@ -291,8 +302,8 @@ def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
                     cells.append(
                         _cell(r["thesis_mean"], r["thesis_std"], 1, 1, dec, r["thesis_bold"], fmt)
                     )
-                else:
-                    cells.append("")
+                else:  # printed as N.A., or not in the thesis
+                    cells.append("N.A." if r["thesis_printed"] else "")
         rows.append(cells)
     n_sessions = int(tidy["sessions"].max())
     caption = (

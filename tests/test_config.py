@@ -20,18 +20,41 @@ GROUPS = {g: cli.group_options(g) for g in cli.GROUPS}
 
 
 def test_groups_are_populated():
-    assert GROUPS["env"] == ["pendulum"]
-    assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random", "mpql"}
+    assert GROUPS["env"] == ["lunar", "pendulum"]
+    assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random", "mpql", "dqn", "ctdqn"}
     assert {"table5_1", "table5_2", "demo", "mpql"} <= set(GROUPS["experiment"])
 
 
-@pytest.mark.parametrize(
-    "env,algo,tutor", list(itertools.product(GROUPS["env"], GROUPS["algo"], GROUPS["tutor"]))
-)
+DEEP = {"dqn", "ctdqn"}
+COMBOS = [
+    (env, algo, env)  # each env with its own tutor
+    for env, algo in itertools.product(GROUPS["env"], GROUPS["algo"])
+    if env == "pendulum" or algo in DEEP  # the lander runs deep agents only
+]
+
+
+@pytest.mark.parametrize("env,algo,tutor", COMBOS)
 def test_every_env_algo_tutor_composes(env, algo, tutor):
     cfg = _compose([f"env={env}", f"algo={algo}", f"tutor={tutor}"])
     spec = build_spec(cfg)
     assert spec.agent.name == algo
+
+
+def test_every_tutor_option_composes():
+    assert set(GROUPS["tutor"]) == set(GROUPS["env"])
+    for tutor in GROUPS["tutor"]:
+        cfg = _compose([f"env={tutor}", "algo=dqn", f"tutor={tutor}"])
+        validate(cfg)
+
+
+def test_deep_hyperparameters_follow_the_env():
+    lunar = _compose(["env=lunar", "algo=ctdqn"])["algo"]
+    pend = _compose(["env=pendulum", "algo=dqn"])["algo"]
+    assert lunar["net_arch"] == [128, 128] and lunar["learning_rate"] == 1e-4
+    assert lunar["epsilon"] == 0.1 and lunar["snapshot_episode"] == 500
+    assert pend["net_arch"] == [128, 64] and pend["learning_rate"] == 1e-3
+    assert pend["epsilon"] == 0.02 and pend["snapshot_episode"] == 50
+    assert _compose(["env=lunar"])["steps"] == 1000 and _compose([])["steps"] == 400
 
 
 @pytest.mark.parametrize("name", GROUPS["experiment"] + [f"row/{r}" for r in GROUPS["row"]])
@@ -89,6 +112,18 @@ BAD = [
     (["tutor.K=[1,2,3]"], "tutor.K"),
     (["sessions=2", "session=2"], "session"),
     (["fresh=maybe"], "fresh"),
+    (["env=lunar", "algo=ql"], "algo"),
+    (["env=lunar", "algo=dqn", "env.goal_return=high"], "env.goal_return"),
+    (["env=lunar", "algo=dqn", "tutor.T=0"], "tutor.T"),
+    (["env=lunar", "algo=dqn", "tutor.m=-1"], "tutor.m"),
+    (["env=lunar", "algo=dqn", "tutor.K=[1,2]"], "tutor.K"),
+    (["algo=dqn", "algo.net_arch=[]"], "algo.net_arch"),
+    (["algo=dqn", "algo.learning_rate=0"], "algo.learning_rate"),
+    (["algo=dqn", "algo.buffer_size=0"], "algo.buffer_size"),
+    (["algo=dqn", "algo.batch_size=0"], "algo.batch_size"),
+    (["algo=dqn", "algo.learning_starts=-1"], "algo.learning_starts"),
+    (["algo=dqn", "algo.snapshot_episode=0"], "algo.snapshot_episode"),
+    (["algo=dqn", "engine=gym"], "engine"),
 ]
 
 

@@ -40,8 +40,17 @@ def test_thesis_design_satisfies_every_hypothesis():
     c_exit = -((d.U_in + c_in) * (1 - g**1001 + g**1000) / (1 - g) + d.sigma) / g**999
     assert (d.c_in, d.c_exit) == (pytest.approx(c_in), pytest.approx(c_exit))
     assert d.c_in > d.sigma * (1 - g) - d.U_in  # not in Corollary 4.2.3's useless range
-    assert set(d.as_dict()) == {"U_out", "U_in", "L_in", "gamma", "k_s", "k_p", "sigma",
-                                "c_in", "c_exit"}  # fmt: skip
+    assert set(d.as_dict()) == {
+        "U_out",
+        "U_in",
+        "L_in",
+        "gamma",
+        "k_s",
+        "k_p",
+        "sigma",
+        "c_in",
+        "c_exit",
+    }
 
 
 def _discounted(rewards, gamma):
@@ -75,8 +84,7 @@ def test_refusals():
     with pytest.raises(DesignError, match=r"\(4\.8\)"):
         minimal_performance_design(**THESIS, c_in=1e9)
     with pytest.raises(DesignError, match=r"\(4\.6\)"):
-        minimal_performance_design(U_out=-1, U_in=0, L_in=-100, gamma=0.9, k_s=1, k_p=5,
-                                   sigma=0.0)  # fmt: skip
+        minimal_performance_design(U_out=-1, U_in=0, L_in=-100, gamma=0.9, k_s=1, k_p=5, sigma=0.0)
     with pytest.raises(DesignError, match=r"\(4\.9\)"):
         minimal_performance_design(**THESIS, c_exit=-1.0)
     with pytest.raises(DesignError, match="gamma"):

@@ -99,12 +99,20 @@ def test_experiment_preset_sweeps_every_row(cli, tmp_path):
 
 
 def test_mpql_run_records_its_design_and_exploration(cli, tmp_path):
-    cli("run", "algo=mpql", "sessions=1", "episodes=40", "steps=600", f"out={tmp_path}",
-        check=True)  # fmt: skip
+    cli("run", "algo=mpql", "sessions=1", "episodes=40", "steps=600", f"out={tmp_path}", check=True)
     run = json.loads((tmp_path / "run.json").read_text())
     design = run["design"]
-    assert set(design) == {"U_out", "U_in", "L_in", "gamma", "k_s", "k_p", "sigma", "c_in",
-                           "c_exit"}  # fmt: skip
+    assert set(design) == {
+        "U_out",
+        "U_in",
+        "L_in",
+        "gamma",
+        "k_s",
+        "k_p",
+        "sigma",
+        "c_in",
+        "c_exit",
+    }
     assert design["k_s"] == 500 and design["sigma"] == 1000.0 and design["c_in"] > 0
     ep = pd.read_csv(tmp_path / "episodes.csv")
     assert ep["explore_share"].iloc[0] == 1.0  # Q0 = 0 <= sigma: explores everywhere
@@ -120,3 +128,20 @@ def test_mpql_run_records_its_design_and_exploration(cli, tmp_path):
     assert "Claim 1" in claims and "Claim 2" in claims
     per_session = tables.mpql_sessions(tmp_path)
     assert per_session["explore_share_last"].iloc[0] == ep["explore_share"].iloc[-1]
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["env=pendulum", "algo=ctdqn", "omega=0.1", "env.reward=gym", "steps=100"],
+        ["env=lunar", "algo=ctdqn", "omega=0.05", "steps=150", "algo.snapshot_episode=2"],
+    ],
+)
+def test_deep_runs_are_reproducible(cli, tmp_path, args):
+    common = ["run", *args, "sessions=1", "episodes=3", "seed=2", "algo.batch_size=16"]
+    cli(*common, f"out={tmp_path}/a", check=True)
+    cli(*common, f"out={tmp_path}/b", check=True)
+    for f in ("episodes.csv", "control.csv", "greedy.csv"):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+    ep = pd.read_csv(tmp_path / "a" / "episodes.csv")
+    assert len(ep) == 3 and ep["tutor_share"].gt(0).any()

@@ -133,7 +133,7 @@ def test_figures_from_runs(runs, tmp_path):
 
 def test_paper_values_cover_tables_5_1_to_5_4():
     p = tables.paper_values()
-    assert set(p["table"]) == {"5.1", "5.2", "5.3", "5.4"}
-    assert len(p) == 7 * 3 + 6 * 3 + 7 * 2 + 6 * 2
+    assert set(p["table"]) == {"5.1", "5.2", "5.3", "5.4", "5.5", "5.6", "5.7", "5.8"}
+    assert len(p) == 7 * 3 + 6 * 3 + 7 * 2 + 6 * 2 + 4 * 3 * 4
     row = p[(p["table"] == "5.1") & (p["algorithm"] == "CTQL") & (p["metric"] == "E_t")]
     assert (row["mean"].iloc[0], row["std"].iloc[0]) == (2028, 241)

@@ -7,3 +7,12 @@ goal_radius: 0.6       # goal neighbourhood ||x_k|| < 0.6, 3.3.1; also the settl
 goal_window: 100       # N_hat: the thesis leaves it open; goal = within 0.6 over the last 100 of 400 steps
 x0: [3.141592653589793, 0.0]   # fixed initial condition: hanging down at rest (thesis: "the same initial condition")
 x_max: 8.593           # e_s/x_max normaliser of Tables 5.3-5.4: ||[pi, 8]||, the largest state; thesis leaves x_max open
+steps: 400             # N (3.3.1, 5.4.2)
+dqn:                   # Appendix A.1, deep agents on the pendulum (algo=dqn / ctdqn)
+  net_arch: [128, 64]
+  learning_rate: 0.001
+  gamma: 0.99
+  epsilon: 0.02
+  buffer_size: 1000000
+  batch_size: 64
+  snapshot_episode: 50 # control metrics of the greedy policy after 50 episodes (5.4.2)

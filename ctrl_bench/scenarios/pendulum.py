@@ -392,3 +392,81 @@ class Pendulum:
         import gymnasium as gym
 
         return gym.make("Pendulum-v1", max_episode_steps=steps)
+
+
+# --- the deep-agent view: continuous observation, discrete torques ---------------------------
+
+
+def make_deep_env(scenario: Pendulum, steps: int):
+    """Pendulum-v1 as deep agents see it: observation [cos, sin, theta_dot] (gymnasium's),
+    the 25 torques of 3.3.1 as a Discrete action space, the fixed x_0, the scenario's reward
+    computed on x_k as for the tabular agents, and ``info["goal"]`` at the episode's end."""
+    import gymnasium as gym
+
+    class _Env(gym.Wrapper):
+        def __init__(self):
+            super().__init__(gym.make("Pendulum-v1", max_episode_steps=steps))
+            self.action_space = gym.spaces.Discrete(action_grid().size)
+            self._actions = action_grid()
+            self._p = scenario.params(PolePlacementTutor([0.0, 0.0], self._actions))
+
+        def _x(self):
+            th, thd = self.env.unwrapped.state
+            return float(angle_normalize(th)), float(thd)
+
+        def reset(self, *, seed=None, options=None):
+            self.env.reset(seed=seed, options=options)
+            base = self.env.unwrapped
+            base.state = np.array(scenario.x0, dtype=np.float64)  # fixed x_0
+            self._k = 0
+            self.x = self._x()
+            self._goal = not (
+                _in_window(0, steps, scenario.goal_window)
+                and math.hypot(*self.x) >= scenario.goal_radius
+            )
+            return base._get_obs(), {}
+
+        def step(self, action):
+            u = float(self._actions[int(action)])
+            obs, _, terminated, truncated, info = self.env.step(np.array([u], dtype=np.float64))
+            x_prev, self.x = self.x, self._x()
+            p = self._p
+            r = reward(p.reward, *x_prev, *self.x, u, p.prize, p.prize_radius)
+            self._k += 1
+            outside = math.hypot(*self.x) >= scenario.goal_radius
+            if _in_window(self._k, steps, scenario.goal_window) and outside:
+                self._goal = False
+            if terminated or truncated:
+                info["goal"] = self._goal
+            return obs, float(r), terminated, truncated, info
+
+    return _Env()
+
+
+class ObservationTutor:
+    """The pole-placement tutor on the deep agents' observation [cos, sin, theta_dot]."""
+
+    def __init__(self, tutor: PolePlacementTutor):
+        self.tutor = tutor
+
+    def __call__(self, obs) -> int:
+        return self.tutor([math.atan2(float(obs[1]), float(obs[0])), float(obs[2])])
+
+
+def evaluate_deep(scenario: Pendulum, model, env, steps: int, seed: int):
+    """One greedy rollout (3.6) from x_0: control metrics and the trajectory (x1, x2, error)."""
+    from ctrl_bench import metrics
+
+    obs, _ = env.reset(seed=seed)
+    traj = np.full((steps + 1, 3), np.nan)
+    traj[0, :2] = env.x
+    ret = 0.0
+    for k in range(steps):
+        action, _ = model.predict(obs, deterministic=True)
+        obs, r, terminated, truncated, _ = env.step(action)
+        ret += r
+        traj[k + 1, :2] = env.x
+        if terminated or truncated:
+            break
+    traj[:, 2] = np.hypot(traj[:, 0], traj[:, 1])
+    return metrics.control_metrics(traj[:, 2], scenario.goal_radius, ret), traj

@@ -1,0 +1,5 @@
+# @package _global_
+# Thesis table row: CT-DQN (omega = 0.01).
+defaults:
+  - override /algo: ctdqn
+omega: 0.01

@@ -1,0 +1,4 @@
+# @package _global_
+# Thesis table row: DQN.
+defaults:
+  - override /algo: dqn

@@ -1,0 +1,155 @@
+"""The lunar lander of thesis Sections 3.3.2 and 5.4.3 (deep agents only).
+
+Gymnasium's ``LunarLander-v3`` with its 4 discrete actions (0 none, 1 left orientation engine,
+2 main engine, 3 right orientation engine). The goal condition of an episode is a return of at
+least 200; the settling time k_s of a greedy rollout is the step at which the lander lands
+correctly (comes to rest on its legs); the tutor is a state feedback on the reduced model
+(5.17)-(5.19) of the centre of mass, mapped to a thruster as Section 5.4.3 describes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+# LunarLander-v3's actions. Its "left orientation engine" (1) pushes the lander towards -x and
+# its "right orientation engine" (3) towards +x (checked in the tests).
+NOOP, PUSH_LEFT, MAIN, PUSH_RIGHT = 0, 1, 2, 3
+GOAL_RETURN = 200.0
+
+
+class LunarTutor:
+    """v = -K chi on the reduced model chi_{k+1} = A chi_k + B v_k, mapped to a thruster.
+
+    chi = (x, v_x, y, v_y) is read from the observation (x, y, v_x, v_y, ...); chi = 0 is the
+    centre of the pad. The gain is the thesis's (5.19); A and B (5.17)-(5.18) are kept for
+    reference and for checking that K stabilises the model. Mapping (5.4.3): v_y > 0 and
+    |v_y| >= |v_x|: the main engine; |v_x| > |v_y| and v_x > 0 (move right): the engine that
+    pushes the lander right; |v_x| > |v_y| and v_x < 0: the one that pushes it left; else none.
+    The thesis names the first "the thruster on the left"; in gymnasium the action that pushes
+    right is 3, "fire right orientation engine", so we follow the stated intent (README).
+
+    :param K: 2 x 4 gain
+    :param T: sampling time of the model
+    :param m: mass of the model
+    """
+
+    def __init__(self, K, T: float = 0.02, m: float = 10.0):
+        self.K = np.asarray(K, dtype=np.float64)
+        if self.K.shape != (2, 4):
+            raise ValueError(f"lunar tutor gain K must be 2 x 4, got shape {self.K.shape}")
+        self.T, self.m = float(T), float(m)
+        self.A = np.array([[1, T, 0, 0], [0, 1, 0, 0], [0, 0, 1, T], [0, 0, 0, 1]], dtype=float)
+        self.B = np.array([[0, 0], [T / m, 0], [0, 0], [0, T / m]], dtype=float)
+
+    def control(self, obs) -> np.ndarray:
+        """The unprojected force v = -K chi."""
+        chi = np.array([obs[0], obs[2], obs[1], obs[3]], dtype=np.float64)
+        return -self.K @ chi
+
+    def __call__(self, obs) -> int:
+        vx, vy = self.control(obs)
+        if vy > 0 and abs(vy) >= abs(vx):
+            return MAIN
+        if abs(vx) > abs(vy):
+            if vx > 0:
+                return PUSH_RIGHT
+            if vx < 0:
+                return PUSH_LEFT
+        return NOOP
+
+
+def landed(env) -> bool:
+    """Whether the episode ended with the lander at rest on both legs, not crashed."""
+    base = env.unwrapped
+    return (
+        not base.lander.awake
+        and not base.game_over
+        and all(leg.ground_contact for leg in base.legs)
+    )
+
+
+@dataclass(frozen=True)
+class Lunar:
+    """The lunar lander scenario: env factory, tutor, goal, greedy evaluation."""
+
+    goal_return: float = GOAL_RETURN
+
+    def make_deep_env(self, steps: int):
+        """LunarLander-v3 (episodes end at N steps, on landing or crash) with ``info["goal"]``:
+        a return of at least ``goal_return`` (Section 3.3.2)."""
+        import gymnasium as gym
+
+        goal_return = self.goal_return
+
+        class _Env(gym.Wrapper):
+            def __init__(self):
+                super().__init__(gym.make("LunarLander-v3", max_episode_steps=steps))
+
+            def reset(self, **kwargs):
+                self._ret = 0.0
+                return self.env.reset(**kwargs)
+
+            def step(self, action):
+                obs, r, terminated, truncated, info = self.env.step(action)
+                self._ret += float(r)
+                if terminated or truncated:
+                    info["goal"] = self._ret >= goal_return
+                    info["landed"] = bool(terminated and landed(self.env))
+                return obs, r, terminated, truncated, info
+
+        return _Env()
+
+    @staticmethod
+    def make_tutor(K, T: float = 0.02, m: float = 10.0) -> LunarTutor:
+        return LunarTutor(K, T, m)
+
+    def evaluate_deep(self, model, env, steps: int, seed: int, policy=None):
+        """One greedy rollout: k_s (the landing step), e_s and the trajectory (x, y, distance).
+
+        e_s is the distance from the pad centre where the rollout ends: at the landing when
+        the lander lands (the episode ends there), else after N steps or the crash.
+        ``policy`` (obs -> action) replaces the model, e.g. for the tutor alone.
+        """
+        obs, _ = env.reset(seed=seed)
+        traj = np.full((steps + 1, 3), np.nan)
+        traj[0, :2] = obs[0], obs[1]
+        ret, k_s, k = 0.0, None, 0
+        for k in range(1, steps + 1):
+            if policy is None:
+                action, _ = model.predict(obs, deterministic=True)
+            else:
+                action = policy(obs)
+            obs, r, terminated, truncated, info = env.step(int(action))
+            ret += float(r)
+            traj[k, :2] = obs[0], obs[1]
+            if terminated or truncated:
+                if info.get("landed"):
+                    k_s = k
+                break
+        traj[:, 2] = np.hypot(traj[:, 0], traj[:, 1])
+        e_s = float(math.hypot(obs[0], obs[1]))
+        return {"k_s": k_s, "e_s": e_s, "J_greedy": ret}, traj
+
+
+def rollout(env, policy, seed: int, velocity=None, steps: int = 1000):
+    """Positions (x, y) and speeds |v| of one episode under ``policy`` (obs -> action).
+
+    :param velocity: the lander's initial linear velocity (Box2D units), set after the reset;
+        None keeps the env's random one. The ground comes from ``seed``.
+    """
+    obs, _ = env.reset(seed=seed)
+    if velocity is not None:
+        env.unwrapped.lander.linearVelocity = tuple(velocity)
+        for leg in env.unwrapped.legs:
+            leg.linearVelocity = tuple(velocity)
+    xy, speed = [obs[:2].copy()], [float(np.hypot(obs[2], obs[3]))]
+    for _ in range(steps):
+        obs, _, terminated, truncated, _ = env.step(int(policy(obs)))
+        xy.append(obs[:2].copy())
+        speed.append(float(np.hypot(obs[2], obs[3])))
+        if terminated or truncated:
+            break
+    return np.array(xy), np.array(speed)
