@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint bench reproduce tables demo clean
+.PHONY: install test lint bench reproduce reproduce-deep tables demo clean
 
 install: $(STAMP)
 
@@ -24,6 +24,7 @@ lint: install
 
 bench: install
 	$(BIN)/python bench/bench_engines.py
+	$(BIN)/python bench/bench_ctdqn.py
 
 # Full-scale Tables 5.1-5.4 (S=10, E=10000, N=400, every row) into results/tabular/, and the
 # Chapter 4 mpQL study (S=10, E=1000, N=1500) into results/mpql/: train, pack, build.
@@ -35,6 +36,11 @@ reproduce: install
 tables: install
 	bash results/build_tabular.sh
 	bash results/build_mpql.sh
+	bash results/build_deep.sh
+
+# Tables 5.5-5.8 (DQN / CT-DQN): minutes for the pendulum, hours of CPU for the lander.
+reproduce-deep: install
+	bash results/reproduce_deep.sh
 
 # A small but real experiment (about a minute): QL, CTQL, pCTQL; prints Table 5.1.
 demo: install

@@ -62,6 +62,38 @@ TABLES = {
         "gym",
         ("ql", "pctql", "tutor", "random"),
     ),
+    "5.5": TableSpec(
+        "Learning metrics, inverted pendulum, DQN and CT-DQN, reward (3.9)",
+        "learning_deep",
+        "pendulum",
+        "gym",
+        ("dqn", "ctdqn"),
+        baseline="dqn",
+    ),
+    "5.6": TableSpec(
+        "Control metrics, inverted pendulum, DQN and CT-DQN, reward (3.9)",
+        "control_deep",
+        "pendulum",
+        "gym",
+        ("dqn", "ctdqn"),
+        baseline="dqn",
+    ),
+    "5.7": TableSpec(
+        "Learning metrics, lunar lander, DQN and CT-DQN",
+        "learning_deep",
+        "lunar",
+        None,
+        ("dqn", "ctdqn"),
+        baseline="dqn",
+    ),
+    "5.8": TableSpec(
+        "Control metrics, lunar lander, DQN and CT-DQN",
+        "control_deep",
+        "lunar",
+        None,
+        ("dqn", "ctdqn"),
+        baseline="dqn",
+    ),
 }
 
 # (column, header, decimals)
@@ -72,6 +104,8 @@ METRICS = {
         ("e_s_over_xmax", "e_s/x_max (%)", 1),
         ("J_greedy", "J^pi_g", 0),
     ],
+    "learning_deep": [("E_t", "E_t", 0), ("J_avg", "J_avg", 1), ("J_avg_t", "J_avg,t", 1)],
+    "control_deep": [("k_s", "k_s", 0), ("e_s", "e_s", 2), ("J_greedy", "J^pi_g", 1)],
 }
 LABELS = {
     "ql": "QL",

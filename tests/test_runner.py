@@ -145,3 +145,10 @@ def test_deep_runs_are_reproducible(cli, tmp_path, args):
         assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
     ep = pd.read_csv(tmp_path / "a" / "episodes.csv")
     assert len(ep) == 3 and ep["tutor_share"].gt(0).any()
+    # their table and figure come from these files
+    from ctrl_bench import plots, tables
+
+    lunar = "env=lunar" in args
+    table, fig = ("5.8", "5.10") if lunar else ("5.6", "5.8")
+    assert "CT-DQN (ω = " in tables.render(table, tmp_path / "a")
+    assert plots.render(fig, tmp_path / "a", tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"

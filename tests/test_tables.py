@@ -137,3 +137,20 @@ def test_paper_values_cover_tables_5_1_to_5_4():
     assert len(p) == 7 * 3 + 6 * 3 + 7 * 2 + 6 * 2 + 4 * 3 * 4
     row = p[(p["table"] == "5.1") & (p["algorithm"] == "CTQL") & (p["metric"] == "E_t")]
     assert (row["mean"].iloc[0], row["std"].iloc[0]) == (2028, 241)
+
+
+def test_figure_5_9_needs_no_runs(tmp_path):
+    from ctrl_bench import plots
+
+    out = plots.render("5.9", tmp_path, tmp_path / "f59.png")
+    assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_thesis_na_cells_print_na():
+    p = tables.paper_values()
+    na = p[(p["table"] == "5.7") & (p["algorithm"] == "CT-DQN") & (p["omega"] == 0.1)]
+    assert na.set_index("metric")["mean"].isna().to_dict() == {
+        "E_t": True,
+        "J_avg": False,
+        "J_avg_t": True,
+    }
