@@ -108,7 +108,7 @@ def validate_overrides(args: list[str]) -> int:
     overrides, multirun = _split_args(args)
     first = _job_overrides(overrides)[0]
     head = _compose(first, hydra_node=True)
-    if multirun or head.hydra.mode == "MULTIRUN":
+    if multirun or str(head.hydra.mode).endswith("MULTIRUN"):  # a RunMode enum
         params = head.hydra.sweeper.get("params") or {}
         overrides = [f"{k}={v}" for k, v in params.items()] + overrides
     elif len(_job_overrides(overrides)) > 1:

@@ -152,3 +152,21 @@ def test_deep_runs_are_reproducible(cli, tmp_path, args):
     table, fig = ("5.8", "5.10") if lunar else ("5.6", "5.8")
     assert "CT-DQN (ω = " in tables.render(table, tmp_path / "a")
     assert plots.render(fig, tmp_path / "a", tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_preset_sweep_combines_with_a_command_line_sweep(cli, tmp_path):
+    """experiment=... sets MULTIRUN itself: session=0,1 needs no -m, and every job is checked."""
+    cli(
+        "run",
+        "experiment=demo",
+        "session=0,1",
+        "sessions=2",
+        "episodes=2",
+        "steps=20",
+        f"out={tmp_path}/ok",
+        check=True,
+    )
+    assert len([p for p in (tmp_path / "ok").iterdir() if p.is_dir()]) == 6
+    bad = cli("run", "experiment=demo", "session=0,5", "sessions=2", f"out={tmp_path}/bad")
+    assert bad.returncode == 2 and "session=5" in bad.stderr
+    assert not (tmp_path / "bad").exists()
