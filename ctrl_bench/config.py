@@ -221,14 +221,15 @@ def build_spec(cfg: dict) -> RunSpec:
         ),
         design=_mpql_design(cfg) if mpql else None,
         K=tuple(float(k) for k in cfg["tutor"]["K"]),
-        sessions=cfg["sessions"],
-        episodes=cfg["episodes"],
-        steps=cfg["steps"],
-        seed=cfg["seed"],
-        engine=cfg["engine"],
-        jobs=cfg["jobs"],
-        session=cfg["session"],
+        **_runner_settings(cfg),
     )
+
+
+RUNNER_KEYS = ("sessions", "episodes", "steps", "seed", "engine", "jobs", "session")
+
+
+def _runner_settings(cfg: dict) -> dict:
+    return {k: cfg[k] for k in RUNNER_KEYS}
 
 
 def _deep_spec(cfg: dict) -> RunSpec:
@@ -252,11 +253,5 @@ def _deep_spec(cfg: dict) -> RunSpec:
         ),
         K=K,
         tutor_kwargs=extra,
-        sessions=cfg["sessions"],
-        episodes=cfg["episodes"],
-        steps=cfg["steps"],
-        seed=cfg["seed"],
-        engine=cfg["engine"],
-        jobs=cfg["jobs"],
-        session=cfg["session"],
+        **_runner_settings(cfg),
     )
