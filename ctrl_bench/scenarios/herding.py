@@ -1,0 +1,224 @@
+"""The herding problem of thesis Sections 3.4 and 5.4.1: herders steer targets into a goal region.
+
+This module holds the gymnasium environment ``ctrl_bench/Herding-v0`` (target dynamics
+(3.10)-(3.16), kinematic herders (3.17), reward (3.18)-(3.21)) and the Lyapunov tutor of
+(5.11)-(5.15). The tabular view of 3.4 (grids of states and actions) and the runner wiring come
+next (see the README's status).
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+ENV_ID = "ctrl_bench/Herding-v0"  # registered by ``import ctrl_bench``
+
+
+def saturate(v: np.ndarray, v_max: float) -> np.ndarray:
+    """Rows of ``v`` with their norm capped at ``v_max``, direction kept (3.16), (3.17)."""
+    v = np.asarray(v, dtype=np.float64)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    scale = np.where(n > v_max, v_max / np.where(n > 0, n, 1.0), 1.0)
+    return v * scale
+
+
+def repulsion(x_t: np.ndarray, x_h: np.ndarray, mu: float, rho_t: float) -> np.ndarray:
+    """f_1 of (3.13)-(3.14) for every target: mu (x_t - x_h) / ||x_t - x_h||^3 summed over the
+    herders closer than rho_t (the interaction function U is 1 inside rho_t, 0 outside)."""
+    d = x_t[:, None, :] - x_h[None, :, :]  # (N, M, 2)
+    r = np.linalg.norm(d, axis=-1, keepdims=True)
+    inside = (r < rho_t) & (r > 0)
+    return np.sum(np.where(inside, mu * d / np.where(inside, r, 1.0) ** 3, 0.0), axis=1)
+
+
+def sigmoid(z):
+    """The sigmoid of (3.22), read as 1 / (1 + e^-z) (the thesis prints 1 / (1 - e^-z))."""
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+class HerdingEnv(gym.Env):
+    """M herders push N targets into the goal region ||x|| < rho_g around the origin.
+
+    Targets are repelled by herders closer than ``rho_t`` (3.13)-(3.14) and wander with a
+    random velocity of magnitude U(0, beta_max) and heading U(0, 2 pi), redrawn every
+    ``redraw_every`` seconds (3.15); their speed is capped at ``v_t_max`` (3.16). Herders are
+    kinematic, x_h' = u, with the speed capped at ``v_h_max`` (3.17). Time advances by ``dt``
+    per step (forward Euler).
+
+    ## Action space
+
+    | | shape | range | meaning |
+    |---|---|---|---|
+    | `Box` | `(M, 2)` | `[-v_h_max, v_h_max]` | herder velocity commands u (m/s), norm capped |
+
+    ## Observation space
+
+    | | shape | range | meaning |
+    |---|---|---|---|
+    | `Box` | `(M + N, 2)` | `[-bound, bound]` | positions (m): the M herders, then the N targets |
+
+    ## Rewards
+
+    Per herder j chasing its nearest target (3.18)-(3.21), summed over the herders:
+    R = k1 R1 + k2 R2 + k3 R3 with R1 = |x_t| - |x_t'| (the target closer to the goal),
+    R2 = sigma(k_bar (|x_t'| - rho_g)) (|x_t - x_h| - |x_t' - x_h'|) (the herder closer to its
+    target while the target is outside the goal), R3 = sigma(k (rho_g - |x_h'|)) (the herder
+    inside the goal region), sigma(z) = 1 / (1 + e^-z).
+
+    ## Starting state
+
+    Targets at distance ``target_radius`` from the origin and herders at ``herder_radius``,
+    each at an angle drawn from U(0, 2 pi) with the env's ``np_random`` (seed it through
+    ``reset(seed=...)``).
+
+    ## Episode end
+
+    Terminated when every target is inside the goal region; truncated by the ``TimeLimit`` of
+    ``gymnasium.make`` (``max_episode_steps``). ``info["time"]`` is the simulated time and
+    ``info["targets_in_goal"]`` the number of targets inside.
+
+    :param n_herders: M
+    :param n_targets: N
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        n_herders: int = 1,
+        n_targets: int = 1,
+        dt: float = 0.05,
+        mu: float = 1.0,
+        rho_t: float = 3.0,
+        beta_max: float = 1.0,
+        redraw_every: float = 1.0,
+        v_t_max: float = 9.0,
+        v_h_max: float = 14.0,
+        rho_g: float = 5.0,
+        target_radius: float = 15.0,
+        herder_radius: float = 20.0,
+        k1: float = 1.0,
+        k2: float = 1.0,
+        k3: float = 1.0,
+        k_bar: float = 1.0,
+        k: float = 1.0,
+    ):
+        if n_herders < 1 or n_targets < 1:
+            raise ValueError("herding needs at least one herder and one target")
+        self.M, self.N = int(n_herders), int(n_targets)
+        self.dt, self.mu, self.rho_t = float(dt), float(mu), float(rho_t)
+        self.beta_max, self.redraw_every = float(beta_max), float(redraw_every)
+        self.v_t_max, self.v_h_max, self.rho_g = float(v_t_max), float(v_h_max), float(rho_g)
+        self.target_radius, self.herder_radius = float(target_radius), float(herder_radius)
+        self.k1, self.k2, self.k3, self.k_bar, self.k = k1, k2, k3, k_bar, k
+        self.action_space = spaces.Box(-self.v_h_max, self.v_h_max, (self.M, 2), np.float32)
+        # Positions are unbounded in the model; 1 km is far beyond any start or reachable place.
+        self.bound = 1000.0
+        self.observation_space = spaces.Box(
+            -self.bound, self.bound, (self.M + self.N, 2), np.float32
+        )
+        self._redraw_steps = max(1, round(self.redraw_every / self.dt))
+
+    # --- dynamics -----------------------------------------------------------------------------
+
+    def _draw_wander(self) -> np.ndarray:
+        """f_2 of (3.15): a velocity beta e^{j theta}, beta ~ U(0, beta_max), theta ~ U(0, 2pi)."""
+        beta = self.np_random.uniform(0.0, self.beta_max, self.N)
+        theta = self.np_random.uniform(0.0, 2 * math.pi, self.N)
+        return np.stack([beta * np.cos(theta), beta * np.sin(theta)], axis=1)
+
+    def target_velocity(self, x_t, x_h, wander) -> np.ndarray:
+        """x_t' = f_1 + f_2, with the speed capped at v_t_max (3.16)."""
+        return saturate(repulsion(x_t, x_h, self.mu, self.rho_t) + wander, self.v_t_max)
+
+    def _obs(self) -> np.ndarray:
+        obs = np.concatenate([self.x_h, self.x_t])
+        return np.clip(obs, -self.bound, self.bound).astype(np.float32)
+
+    def chased(self, x_t, x_h) -> np.ndarray:
+        """Index of the target each herder chases: its nearest."""
+        d = np.linalg.norm(x_h[:, None, :] - x_t[None, :, :], axis=-1)
+        return np.argmin(d, axis=1)
+
+    def reward(self, x_t, x_h, x_t2, x_h2) -> float:
+        """(3.18)-(3.21) summed over the herders, each with the target it chases."""
+        total = 0.0
+        for j, i in enumerate(self.chased(x_t, x_h)):
+            r1 = np.linalg.norm(x_t[i]) - np.linalg.norm(x_t2[i])
+            gap = np.linalg.norm(x_t[i] - x_h[j]) - np.linalg.norm(x_t2[i] - x_h2[j])
+            r2 = sigmoid(self.k_bar * (np.linalg.norm(x_t2[i]) - self.rho_g)) * gap
+            r3 = sigmoid(self.k * (self.rho_g - np.linalg.norm(x_h2[j])))
+            total += self.k1 * r1 + self.k2 * r2 + self.k3 * r3
+        return float(total)
+
+    # --- gymnasium API --------------------------------------------------------------------------
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+
+        def ring(radius, n):
+            a = self.np_random.uniform(0.0, 2 * math.pi, n)
+            return radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+
+        self.x_t = ring(self.target_radius, self.N)
+        self.x_h = ring(self.herder_radius, self.M)
+        self.wander = self._draw_wander()
+        self.k_step = 0
+        return self._obs(), self._info()
+
+    def _info(self) -> dict:
+        inside = int(np.sum(np.linalg.norm(self.x_t, axis=1) < self.rho_g))
+        return {"time": self.k_step * self.dt, "targets_in_goal": inside}
+
+    def step(self, action):
+        u = saturate(np.asarray(action, dtype=np.float64).reshape(self.M, 2), self.v_h_max)
+        x_t, x_h = self.x_t, self.x_h
+        v_t = self.target_velocity(x_t, x_h, self.wander)
+        self.x_t = x_t + self.dt * v_t  # (3.10), forward Euler
+        self.x_h = x_h + self.dt * u  # (3.11), (3.17)
+        self.k_step += 1
+        if self.k_step % self._redraw_steps == 0:
+            self.wander = self._draw_wander()
+        r = self.reward(x_t, x_h, self.x_t, self.x_h)
+        info = self._info()
+        terminated = info["targets_in_goal"] == self.N
+        return self._obs(), r, terminated, False, info
+
+
+class LyapunovTutor:
+    """The herding tutor of (5.11)-(5.15): each herder goes to the point x_h = k x_t, k > 1.
+
+    Designed on the rough model x_t' = delta (x_t - x_h) U(x_t, x_h, rho_er) (5.11): with
+    V = x_t^T x_t / 2, placing the herder at k x_t makes V' negative inside the expected
+    influence radius rho_er. The command is the velocity that reaches that point in one step
+    of ``dt``, capped at ``v_h_max``.
+
+    :param k: gain of (5.14)-(5.15), > 1
+    :param rho_er: the herders' estimate of the influence radius (5.11)
+    """
+
+    def __init__(self, k: float = 1.1, rho_er: float = 1.0, dt: float = 0.05, v_h_max=14.0):
+        if not k > 1:
+            raise ValueError(f"k={k}: (5.14) needs k > 1")
+        self.k, self.rho_er, self.dt, self.v_h_max = float(k), float(rho_er), dt, v_h_max
+
+    def target_point(self, x_t) -> np.ndarray:
+        """x_h = k x_t of (5.15)."""
+        return self.k * np.asarray(x_t, dtype=np.float64)
+
+    def model_velocity(self, x_t, x_h) -> np.ndarray:
+        """The rough model (5.11) of the target's velocity, delta = 1."""
+        d = np.asarray(x_t, dtype=np.float64) - np.asarray(x_h, dtype=np.float64)
+        return d if np.linalg.norm(d) < self.rho_er else np.zeros(2)
+
+    def __call__(self, obs, n_herders: int = 1) -> np.ndarray:
+        """Velocity commands (M, 2) from an observation (M + N, 2): herder j to k x_t of its
+        nearest target."""
+        obs = np.asarray(obs, dtype=np.float64)
+        x_h, x_t = obs[:n_herders], obs[n_herders:]
+        d = np.linalg.norm(x_h[:, None, :] - x_t[None, :, :], axis=-1)
+        goal = self.target_point(x_t[np.argmin(d, axis=1)])
+        return saturate((goal - x_h) / self.dt, self.v_h_max)
