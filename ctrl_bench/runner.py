@@ -43,7 +43,7 @@ GREEDY_COLUMNS = ["session", "k", "x1", "x2", "error"]
 class TabularAgent:
     """Parameters of the tabular Q-learning core and its switching rule.
 
-    :param name: ql, ctql, pctql, tutor or random
+    :param name: ql, ctql, pctql, mpql, tutor or random
     :param alpha: learning rate of (5.4)
     :param gamma: discount factor of (5.4)
     :param epsilon: epsilon^rl of the epsilon-greedy policy (5.3)
@@ -552,7 +552,17 @@ def git_commit() -> str | None:
 def package_versions() -> dict:
     from importlib import metadata
 
-    names = ["ctrl-bench", "numpy", "numba", "gymnasium", "scipy", "pandas", "hydra-core"]
+    names = [
+        "ctrl-bench",
+        "numpy",
+        "numba",
+        "gymnasium",
+        "scipy",
+        "pandas",
+        "hydra-core",
+        "torch",
+        "stable-baselines3",
+    ]
     out = {"python": platform.python_version()}
     for n in names:
         try:
