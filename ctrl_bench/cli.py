@@ -102,6 +102,7 @@ def _compose(overrides: list[str], hydra_node: bool = False):
 def validate_overrides(args: list[str]) -> int:
     """Compose and validate every job a ``run`` command would launch; returns the job count."""
     from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
 
     from ctrl_bench.config import ConfigError, validate
 
@@ -115,7 +116,15 @@ def validate_overrides(args: list[str]) -> int:
         raise UsageError("a sweep (a=1,2) needs -m/--multirun")
     jobs = _job_overrides(overrides)
     for job in jobs:
-        cfg = OmegaConf.to_container(_compose(job), resolve=True)
+        composed = _compose(job)
+        try:
+            cfg = OmegaConf.to_container(composed, resolve=True)
+        except OmegaConfBaseException as e:
+            what = f"algo={composed.algo.get('name')} with env={composed.env.get('name')}"
+            msg = str(e).splitlines()[0]
+            raise UsageError(
+                f"{what} is not allowed: the config does not resolve ({msg})"
+            ) from None
         try:
             validate(cfg)
         except ConfigError as e:

@@ -11,6 +11,7 @@ import numbers
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.design import Design, DesignError, minimal_performance_design
 from ctrl_bench.runner import ENGINES, DeepAgent, RunSpec, TabularAgent
+from ctrl_bench.scenarios.herding import Herding, HerdingGrid
 from ctrl_bench.scenarios.lunar import Lunar
 from ctrl_bench.scenarios.pendulum import REWARDS, Pendulum
 
@@ -73,7 +74,8 @@ def _choice(cfg, key, allowed):
         raise ConfigError(key, v, "one of " + ", ".join(sorted(allowed)))
 
 
-ENVS = {"pendulum", "lunar"}
+ENVS = {"pendulum", "lunar", "herding"}
+HERDING_ALGOS = {"ql", "ctql", "pctql", "tutor", "random"}
 DEEP_ALGOS = {"dqn", "ctdqn"}
 
 
@@ -85,6 +87,8 @@ def validate(cfg: dict) -> None:
     deep = algo in DEEP_ALGOS
     if env == "lunar" and not deep:
         raise ConfigError("algo", algo, "env=lunar runs deep agents only: dqn or ctdqn")
+    if env == "herding" and algo not in HERDING_ALGOS:
+        raise ConfigError("algo", algo, "env=herding runs " + ", ".join(sorted(HERDING_ALGOS)))
     _real(cfg, "omega", 0.0, 1.0)
     _int(cfg, "sessions", 1)
     _int(cfg, "episodes", 1)
@@ -104,12 +108,14 @@ def validate(cfg: dict) -> None:
         _validate_tabular(cfg)
     if env == "pendulum":
         _validate_pendulum(cfg)
+    elif env == "herding":
+        _validate_herding(cfg)
     else:
         _real(cfg, "env.goal_return", -float("inf"), float("inf"))
         _real(cfg, "tutor.T", 0.0, float("inf"), lo_open=True)
         _real(cfg, "tutor.m", 0.0, float("inf"), lo_open=True)
     K = _get(cfg, "tutor.K")
-    rows, cols = (2, 4) if env == "lunar" else (1, 2)
+    rows, cols = {"lunar": (2, 4), "herding": (1, 1)}.get(env, (1, 2))
     if not _is_matrix(K, rows, cols):
         shape = "a 2 x 4 matrix [[...], [...]]" if env == "lunar" else "a list of 2 numbers"
         raise ConfigError("tutor.K", K, shape)
@@ -163,6 +169,24 @@ def _validate_deep(cfg: dict) -> None:
         )
 
 
+HERDING_POSITIVE = ("dt", "mu", "rho_t", "redraw_every", "v_t_max", "v_h_max", "rho_g")
+HERDING_NONNEG = ("beta_max", "target_radius", "herder_radius", "k1", "k2", "k3", "k_bar", "k")
+HERDING_GRID = ("n_dist", "n_angle", "n_speed", "n_action_speeds", "n_headings")
+
+
+def _validate_herding(cfg: dict) -> None:
+    for key in HERDING_POSITIVE:
+        _real(cfg, f"env.{key}", 0.0, float("inf"), lo_open=True)
+    for key in HERDING_NONNEG:
+        _real(cfg, f"env.{key}", 0.0, float("inf"))
+    _real(cfg, "env.grid.rho_hat", 0.0, float("inf"), lo_open=True)
+    for key in HERDING_GRID:
+        _int(cfg, f"env.grid.{key}", 1)
+    _real(cfg, "tutor.rho_er", 0.0, float("inf"), lo_open=True)
+    if not (_is_real(cfg["tutor"]["K"][0]) and cfg["tutor"]["K"][0] > 1):
+        raise ConfigError("tutor.K", cfg["tutor"]["K"], "[k] with k > 1 (5.14)")
+
+
 def _validate_pendulum(cfg: dict) -> None:
     _choice(cfg, "env.reward", set(REWARDS))
     _real(cfg, "env.prize", 0.0, float("inf"))
@@ -178,9 +202,20 @@ def _validate_pendulum(cfg: dict) -> None:
 PENDULUM_KEYS = ("reward", "prize", "prize_radius", "goal_radius", "goal_window", "x0", "x_max")
 
 
-def _scenario(cfg: dict) -> Pendulum | Lunar:
+def _scenario(cfg: dict) -> Pendulum | Lunar | Herding:
     if cfg["env"]["name"] == "lunar":
         return Lunar(goal_return=float(cfg["env"]["goal_return"]))
+    if cfg["env"]["name"] == "herding":
+        e = cfg["env"]
+        env = {k: float(e[k]) for k in HERDING_POSITIVE + HERDING_NONNEG}
+        g = e["grid"]
+        grid = HerdingGrid(
+            rho_hat=float(g["rho_hat"]),
+            v_t_max=env["v_t_max"],
+            v_h_max=env["v_h_max"],
+            **{k: int(g[k]) for k in HERDING_GRID},
+        )
+        return Herding(env=env, grid=grid)
     env = {k: cfg["env"][k] for k in PENDULUM_KEYS}
     env["x0"] = tuple(float(v) for v in env["x0"])
     return Pendulum(**env)
@@ -221,8 +256,17 @@ def build_spec(cfg: dict) -> RunSpec:
         ),
         design=_mpql_design(cfg) if mpql else None,
         K=tuple(float(k) for k in cfg["tutor"]["K"]),
+        tutor_kwargs=_herding_tutor(cfg),
         **_runner_settings(cfg),
     )
+
+
+def _herding_tutor(cfg: dict) -> dict:
+    if cfg["env"]["name"] != "herding":
+        return {}
+    e = cfg["env"]
+    return {"rho_er": float(cfg["tutor"]["rho_er"]), "dt": float(e["dt"]),
+            "v_h_max": float(e["v_h_max"])}  # fmt: skip
 
 
 RUNNER_KEYS = ("sessions", "episodes", "steps", "seed", "engine", "jobs", "session")

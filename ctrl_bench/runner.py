@@ -20,6 +20,7 @@ import pandas as pd
 from ctrl_bench import io, metrics
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.design import Design
+from ctrl_bench.scenarios.herding import Herding
 from ctrl_bench.scenarios.lunar import Lunar
 from ctrl_bench.scenarios.pendulum import Pendulum
 
@@ -120,7 +121,7 @@ class DeepAgent:
 class RunSpec:
     """One run: a scenario, an agent, a tutor gain and the runner's settings."""
 
-    scenario: Pendulum | Lunar
+    scenario: Pendulum | Lunar | Herding
     agent: TabularAgent | DeepAgent
     K: tuple
     sessions: int
@@ -155,6 +156,8 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
     """
     if isinstance(spec.agent, DeepAgent):
         return run_deep_session(spec, session, seed, progress)
+    if isinstance(spec.scenario, Herding):
+        return run_herding_session(spec, session, seed, progress)
     from ctrl_bench.scenarios import pendulum as pend
 
     agent_seed, env_seed = seed.spawn(2)
@@ -270,6 +273,37 @@ def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, 
     return _raw(session, rec.out, snapshot["traj"], snapshot["control"])
 
 
+def run_herding_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None):
+    """Tabular agents on the herding env (Sections 3.4, 5.4.1), through gymnasium."""
+    from ctrl_bench.scenarios import herding as hd
+
+    agent_seed, env_seed = seed.spawn(2)
+    rng = np.random.default_rng(agent_seed)
+    sc = spec.scenario
+    env = sc.make_env(spec.steps)
+    env.reset(seed=int(env_seed.generate_state(1)[0]))
+    tutor = sc.make_tutor(spec.K, **spec.tutor_kwargs)
+    Q = np.zeros((sc.grid.n_states + 1, sc.grid.n_actions))  # + the all-zero row, Q0 = 0
+    agent = spec.agent.params()
+    out = np.zeros((spec.episodes, 4 + tab.N_SOURCES))
+    for start in range(0, spec.episodes, 5):
+        n = min(5, spec.episodes - start)
+        bad = hd.run_episodes(env, Q, n, agent, sc.grid, tutor, rng, out[start : start + n])
+        if bad >= 0:
+            raise NumericalFault(
+                f"session {session}, episode {start + bad + 1}: a NaN or infinite return or "
+                "Q-value; the session stops"
+            )
+        if progress is not None:
+            progress(session, n)
+    traj = np.zeros((spec.steps + 1, 3))
+    ev = np.zeros((1, out.shape[1]))
+    hd.run_episodes(env, Q, 1, agent.evaluation(), sc.grid, tutor, rng, ev, traj)
+    dist = traj[~np.isnan(traj[:, 2]), 2]  # the target's distance from the goal
+    control = metrics.control_metrics(dist, sc.env.get("rho_g", 5.0), float(ev[0, 0]))
+    return _raw(session, out, traj, control)
+
+
 def session_records(spec: RunSpec, raw: dict) -> dict:
     """The tidy records of one session: episodes, control metrics, greedy trajectory."""
     session, out, traj = raw["session"], raw["out"], raw["traj"]
@@ -291,6 +325,8 @@ def session_records(spec: RunSpec, raw: dict) -> dict:
             "explore_share": counts[:, tab.SRC_RANDOM] + counts[:, tab.SRC_GREEDY],
         }
     )
+    if out.shape[1] > 3 + tab.N_SOURCES:  # herding: the time the target needed to reach G
+        episodes["settling_time"] = out[:, 3 + tab.N_SOURCES]
     greedy = pd.DataFrame(
         {
             "session": session,
@@ -520,7 +556,8 @@ def run(
     }
     if spec.design is not None:
         summary["design"] = spec.design.as_dict()
-    io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS])
+    extra = [c for c in episodes.columns if c not in EPISODE_COLUMNS]
+    io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS + extra])
     io.write_csv(run_dir / "control.csv", control[CONTROL_COLUMNS])
     io.write_csv(run_dir / "greedy.csv", greedy[GREEDY_COLUMNS])
     io.write_json(run_dir / "run.json", summary)

@@ -20,16 +20,19 @@ GROUPS = {g: cli.group_options(g) for g in cli.GROUPS}
 
 
 def test_groups_are_populated():
-    assert GROUPS["env"] == ["lunar", "pendulum"]
+    assert GROUPS["env"] == ["herding", "lunar", "pendulum"]
     assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random", "mpql", "dqn", "ctdqn"}
     assert {"table5_1", "table5_2", "demo", "mpql"} <= set(GROUPS["experiment"])
 
 
 DEEP = {"dqn", "ctdqn"}
+HERDING = {"ql", "ctql", "pctql", "tutor", "random"}
 COMBOS = [
     (env, algo, env)  # each env with its own tutor
     for env, algo in itertools.product(GROUPS["env"], GROUPS["algo"])
-    if env == "pendulum" or algo in DEEP  # the lander runs deep agents only
+    if env == "pendulum"
+    or (env == "lunar" and algo in DEEP)  # the lander runs deep agents only
+    or (env == "herding" and algo in HERDING)
 ]
 
 
@@ -43,7 +46,8 @@ def test_every_env_algo_tutor_composes(env, algo, tutor):
 def test_every_tutor_option_composes():
     assert set(GROUPS["tutor"]) == set(GROUPS["env"])
     for tutor in GROUPS["tutor"]:
-        cfg = _compose([f"env={tutor}", "algo=dqn", f"tutor={tutor}"])
+        algo = "ctql" if tutor == "herding" else "dqn"
+        cfg = _compose([f"env={tutor}", f"algo={algo}", f"tutor={tutor}"])
         validate(cfg)
 
 
@@ -124,6 +128,13 @@ BAD = [
     (["algo=dqn", "algo.learning_starts=-1"], "algo.learning_starts"),
     (["algo=dqn", "algo.snapshot_episode=0"], "algo.snapshot_episode"),
     (["algo=dqn", "engine=gym"], "engine"),
+    (["env=herding", "algo=dqn"], "algo"),
+    (["env=herding", "env.dt=0"], "env.dt"),
+    (["env=herding", "env.grid.rho_hat=0"], "env.grid.rho_hat"),
+    (["env=herding", "env.grid.n_dist=0"], "env.grid.n_dist"),
+    (["env=herding", "tutor.rho_er=-1"], "tutor.rho_er"),
+    (["env=herding", "tutor.K=[0.5]"], "tutor.K"),
+    (["env=herding", "env.beta_max=-1"], "env.beta_max"),
 ]
 
 

@@ -117,3 +117,39 @@ def test_tutor_stabilises_its_rough_model():
         x_h = tutor.target_point(x_t)  # (5.15)
         x_t = x_t + 0.05 * tutor.model_velocity(x_t, x_h)
     assert np.linalg.norm(x_t) < 0.5 * math.hypot(5.0, 2.0)
+
+
+def test_grid_states_and_actions_in_the_target_frame():
+    g = hd.HerdingGrid(rho_hat=1.0)
+    assert (g.n_states, g.n_actions) == (1000, 200)
+    # herder 0.55 m behind the target on the goal-target line, target at rest
+    s = g.state([10.0, 0.0], [10.55, 0.0], [0.0, 0.0])
+    assert s == (5 * g.n_angle + 0) * g.n_speed + 0
+    # the same configuration rotated by 90 degrees around the goal: the same state
+    assert g.state([0.0, 10.0], [0.0, 10.55], [0.0, 0.0]) == s
+    assert g.state([10.0, 0.0], [11.5, 0.0], [0.0, 0.0]) == -1  # outside the learning region
+    # actions: the heading is measured from the goal-to-target direction
+    a = g.nearest_action([-14.0, 0.0], [10.0, 0.0])  # full speed towards the goal
+    np.testing.assert_allclose(g.velocity(a, [10.0, 0.0]), [-14.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(g.velocity(a, [0.0, 10.0]), [0.0, -14.0], atol=1e-9)
+
+
+def test_a_herding_run_records_the_settling_time(cli, tmp_path):
+    cli(
+        "run",
+        "env=herding",
+        "algo=ctql",
+        "sessions=1",
+        "episodes=3",
+        "steps=600",
+        f"out={tmp_path}",
+        check=True,
+    )
+    import pandas as pd
+
+    ep = pd.read_csv(tmp_path / "episodes.csv")
+    assert "settling_time" in ep and len(ep) == 3
+    reached = ep["goal"] == 1
+    assert (ep.loc[reached, "settling_time"] > 0).all()
+    assert ep.loc[~reached, "settling_time"].isna().all()
+    assert (ep["settling_time"].fillna(0) <= 600 * 0.05).all()

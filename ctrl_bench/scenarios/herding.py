@@ -9,6 +9,7 @@ next (see the README's status).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -222,3 +223,164 @@ class LyapunovTutor:
         d = np.linalg.norm(x_h[:, None, :] - x_t[None, :, :], axis=-1)
         goal = self.target_point(x_t[np.argmin(d, axis=1)])
         return saturate((goal - x_h) / self.dt, self.v_h_max)
+
+
+# --- the tabular view of Section 3.4 (one herder chasing one target) ------------------------
+
+
+@dataclass(frozen=True)
+class HerdingGrid:
+    """Discrete states and actions of 3.4, in the frame of the chased target.
+
+    The frame's first axis points from the goal (the origin) to the target, so the view does
+    not depend on where around the goal the target is. A state is (distance from the herder to
+    the target, angle of the herder around the target, speed of the target); the agent acts
+    only while the herder is within ``rho_hat`` of its target (the learning region of 3.4),
+    elsewhere it closes in at full speed. An action is a herder velocity: a speed and a heading
+    in the same frame.
+
+    :param rho_hat: radius of the learning region around the target (m)
+    :param n_dist: distance bins over [0, rho_hat) (step rho_hat / 10 in 3.4)
+    :param n_angle: angle bins over [0, 2 pi) (step 2 pi / 10 in 3.4)
+    :param n_speed: target-speed bins over [0, v_t_max]
+    :param n_action_speeds: herder speeds v_h_max / n ... v_h_max (step v_h_max / 10 in 3.4)
+    :param n_headings: herder headings (step 2 pi / 20 in 3.4)
+    """
+
+    rho_hat: float = 3.0
+    n_dist: int = 10
+    n_angle: int = 10
+    n_speed: int = 10
+    v_t_max: float = 9.0
+    n_action_speeds: int = 10
+    n_headings: int = 20
+    v_h_max: float = 14.0
+
+    @property
+    def n_states(self) -> int:
+        return self.n_dist * self.n_angle * self.n_speed
+
+    @property
+    def n_actions(self) -> int:
+        return self.n_action_speeds * self.n_headings
+
+    @staticmethod
+    def frame(x_t) -> tuple[np.ndarray, np.ndarray]:
+        n = np.linalg.norm(x_t)
+        e = np.asarray(x_t, dtype=np.float64) / n if n > 0 else np.array([1.0, 0.0])
+        return e, np.array([-e[1], e[0]])
+
+    def state(self, x_t, x_h, v_t) -> int:
+        """The state index, or -1 outside the learning region."""
+        d = np.asarray(x_h, dtype=np.float64) - np.asarray(x_t, dtype=np.float64)
+        r = float(np.hypot(*d))
+        if r >= self.rho_hat:
+            return -1
+        e, p = self.frame(x_t)
+        ang = math.atan2(float(d @ p), float(d @ e)) % (2 * math.pi)
+        i_d = min(int(r / self.rho_hat * self.n_dist), self.n_dist - 1)
+        i_a = min(int(ang / (2 * math.pi) * self.n_angle), self.n_angle - 1)
+        speed = float(np.hypot(*v_t))
+        i_v = min(int(speed / self.v_t_max * self.n_speed), self.n_speed - 1)
+        return (i_d * self.n_angle + i_a) * self.n_speed + i_v
+
+    def velocity(self, action: int, x_t) -> np.ndarray:
+        """The herder velocity (world frame) of an action index."""
+        i_s, i_h = divmod(int(action), self.n_headings)
+        speed = (i_s + 1) * self.v_h_max / self.n_action_speeds
+        psi = i_h * 2 * math.pi / self.n_headings
+        e, p = self.frame(x_t)
+        return speed * (math.cos(psi) * e + math.sin(psi) * p)
+
+    def nearest_action(self, u, x_t) -> int:
+        """The action closest to a velocity command u (world frame), e.g. the tutor's."""
+        u = np.asarray(u, dtype=np.float64).reshape(2)
+        e, p = self.frame(x_t)
+        step = self.v_h_max / self.n_action_speeds
+        i_s = min(max(round(float(np.hypot(*u)) / step) - 1, 0), self.n_action_speeds - 1)
+        psi = math.atan2(float(u @ p), float(u @ e)) % (2 * math.pi)
+        i_h = round(psi / (2 * math.pi) * self.n_headings) % self.n_headings
+        return i_s * self.n_headings + i_h
+
+
+@dataclass(frozen=True)
+class Herding:
+    """The herding scenario for the tabular agents: env settings, grid, tutor and the loop.
+
+    :param env: keyword arguments of :class:`HerdingEnv`
+    :param grid: the tabular view
+    """
+
+    env: dict
+    grid: HerdingGrid
+
+    def make_env(self, steps: int):
+        return gym.wrappers.TimeLimit(HerdingEnv(**self.env), max_episode_steps=steps)
+
+    @staticmethod
+    def make_tutor(K, rho_er: float = 1.0, dt: float = 0.05, v_h_max: float = 14.0):
+        """The Lyapunov tutor; ``K`` holds its gain k of (5.14)."""
+        k = float(K[0]) if isinstance(K, (list, tuple)) else float(K)
+        return LyapunovTutor(k=k, rho_er=rho_er, dt=dt, v_h_max=v_h_max)
+
+
+def run_episodes(env, Q, n_episodes, agent, grid: HerdingGrid, tutor, rng, out, traj=None):
+    """Episodes of one herder and one target through the shared switching rules and Q-update.
+
+    ``Q`` has one row more than the grid's states: an all-zero row that stands for "outside
+    the learning region" and for the end of the episode, so the bootstrap there is 0. ``out``
+    rows get return, length, goal, the step count of each action source, and the settling
+    time (s; NaN when the target never reached the goal region). ``traj`` (steps + 1, 3), when
+    given, gets |x_h|, |x_t| and |x_t| (the target's distance from the goal) of the last
+    episode. Returns -1, or the first episode whose return or a Q-value is not finite.
+    """
+    from ctrl_bench.agents import tabular as tab
+
+    base = env.unwrapped
+    zero_row = Q.shape[0] - 1
+    learn = agent.rule in tab.LEARNING_RULES
+    for e in range(n_episodes):
+        obs, _ = env.reset()
+        ret, finite, settle, k = 0.0, True, np.nan, 0
+        counts = np.zeros(tab.N_SOURCES)
+        x_t, x_h = base.x_t[0].copy(), base.x_h[0].copy()
+        s = grid.state(x_t, x_h, base.target_velocity(base.x_t, base.x_h, base.wander)[0])
+        if traj is not None:
+            traj[:] = np.nan
+            traj[0] = np.hypot(*x_h), np.hypot(*x_t), np.hypot(*x_t)
+        done = False
+        while not done:
+            if s < 0:  # outside the learning region: close in on the target at full speed
+                d = x_t - x_h
+                u = saturate(d[None, :] / base.dt, base.v_h_max)[0]
+                a, src = -1, tab.SRC_EXPLOIT
+            else:
+                a, src = tab.select(
+                    agent.rule, Q[s], agent.epsilon, agent.epsilon_c, agent.beta, agent.sigma, rng
+                )
+                if a == tab.ASK_TUTOR:
+                    a = grid.nearest_action(tutor(obs)[0], x_t)
+                u = grid.velocity(a, x_t)
+            obs, r, terminated, truncated, info = env.step(u[None, :].astype(np.float32))
+            k += 1
+            done = terminated or truncated
+            x_t, x_h = base.x_t[0].copy(), base.x_h[0].copy()
+            v_t = base.target_velocity(base.x_t, base.x_h, base.wander)[0]
+            s2 = zero_row if terminated else grid.state(x_t, x_h, v_t)
+            s2 = zero_row if s2 < 0 else s2
+            if learn and s >= 0:
+                v = tab.q_update(Q, s, a, r, s2, agent.alpha, agent.gamma)
+                finite = finite and math.isfinite(v)
+            ret += r
+            counts[src] += 1
+            if terminated:
+                settle = info["time"]
+            if traj is not None:
+                traj[k] = np.hypot(*x_h), np.hypot(*x_t), np.hypot(*x_t)
+            s = -1 if s2 == zero_row else s2
+        out[e, :3] = ret, k, float(terminated)
+        out[e, 3 : 3 + tab.N_SOURCES] = counts
+        out[e, 3 + tab.N_SOURCES] = settle
+        if not (finite and math.isfinite(ret)):
+            return e
+    return -1
