@@ -37,6 +37,7 @@ tables: install
 	bash results/build_tabular.sh
 	bash results/build_mpql.sh
 	bash results/build_deep.sh
+	bash results/build_herding.sh
 
 # Tables 5.5-5.8 (DQN / CT-DQN): minutes for the pendulum, hours of CPU for the lander.
 reproduce-deep: install

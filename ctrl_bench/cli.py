@@ -238,7 +238,9 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("run", help="train: ctrl-bench run [-m] KEY=VALUE ... (Hydra overrides)")
     t = sub.add_parser("table", help="build a thesis table from run directories")
     t.add_argument(
-        "table", choices=[*sorted(tables.TABLES), "mpql"], help="table number, or mpql (4.3.1)"
+        "table",
+        choices=[*sorted(tables.TABLES), "mpql", "herding"],
+        help="table number, or mpql (4.3.1) or herding (5.4.1): the claims of those studies",
     )
     t.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     t.add_argument("--format", choices=["md", "tex", "csv"], default="md")

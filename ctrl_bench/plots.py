@@ -3,6 +3,8 @@
 - 4.1: mpQL's share of exploratory steps per episode, mean ± std across sessions;
 - 4.2: distance of mpQL's greedy trajectories from the goal, mean ± 2 std across sessions;
 - 5.6: return per episode (moving average), QL / CTQL / pCTQL (omega = 0.01), reward (3.8);
+- 5.2-5.5: herding, radial coordinates of herder and target against time: the tutor alone,
+  QL's greedy policy after training, CTQL's first episode, CTQL's greedy policy after training;
 - 5.7: tutor share per episode (moving average), CTQL / pCTQL (omega = 0.01), reward (3.8);
 - 5.8 and 5.10: return per episode of DQN and CT-DQN, pendulum (window 10) and lander (100);
 - 5.9: the lander under the tutor alone and without control (no runs needed).
@@ -232,9 +234,63 @@ def fig_4_2(runs, ax):
     ax.legend()
 
 
+def _csv(run, name):
+    path = run.path / name
+    if not path.exists() and path.with_suffix(".csv.gz").exists():
+        path = path.with_suffix(".csv.gz")
+    if not path.exists():
+        raise TableError(f"{path}: missing")
+    return _read_csv(path, ["session", "k", "x1", "x2"])
+
+
+def _herding_figure(figure, runs, ax, algo, file, what):
+    mine = [
+        r
+        for r in runs
+        if r.config["env"].get("name") == "herding" and r.config["algo"]["name"] == algo
+    ]
+    if not mine:
+        raise TableError(f"no herding runs of algo={algo} for Figure {figure}")
+    run = min(mine, key=lambda r: (r.config["episodes"], str(r.path)))
+    traj = _csv(run, file)
+    traj = traj[traj["session"] == traj["session"].min()].dropna()
+    dt = float(run.config["env"]["dt"])
+    t = traj["k"].to_numpy() * dt
+    ax.plot(t, traj["x1"], "k", lw=1.3, label="herder |x_h|")
+    ax.plot(t, traj["x2"], "r", lw=1.3, label="target |x_t|")
+    ax.axhline(run.config["env"]["rho_g"], color="g", lw=1.2, label="goal radius rho_g")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("radial coordinate (m)")
+    e = run.config["episodes"]
+    ax.set_title(f"Figure {figure}: {what.format(E=e)} (session 0)", fontsize=10)
+    ax.legend()
+
+
+def fig_5_2(runs, ax):
+    _herding_figure("5.2", runs, ax, "tutor", "greedy.csv", "the tutor alone")
+
+
+def fig_5_3(runs, ax):
+    _herding_figure("5.3", runs, ax, "ql", "greedy.csv", "QL's greedy policy after {E} episodes")
+
+
+def fig_5_4(runs, ax):
+    _herding_figure("5.4", runs, ax, "ctql", "first_episode.csv", "CTQL in its first episode")
+
+
+def fig_5_5(runs, ax):
+    _herding_figure(
+        "5.5", runs, ax, "ctql", "greedy.csv", "CTQL's greedy policy after {E} episodes"
+    )
+
+
 FIGURES = {
     "4.1": fig_4_1,
     "4.2": fig_4_2,
+    "5.2": fig_5_2,
+    "5.3": fig_5_3,
+    "5.4": fig_5_4,
+    "5.5": fig_5_5,
     "5.6": fig_5_6,
     "5.7": fig_5_7,
     "5.8": fig_5_8,

@@ -202,10 +202,14 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
     return _raw(session, out, np.column_stack([traj, errors]), control)
 
 
-def _raw(session: int, out: np.ndarray, traj: np.ndarray, control: dict) -> dict:
-    """A session's raw results: per-episode array, greedy trajectory (x1, x2, error), control."""
+def _raw(session: int, out: np.ndarray, traj: np.ndarray, control: dict, first=None) -> dict:
+    """A session's raw results: per-episode array, greedy trajectory (x1, x2, error), control,
+    and (herding) the trajectory of the first training episode."""
     ctrl = np.array([np.nan if control[k] is None else control[k] for k in CONTROL_COLUMNS[1:]])
-    return {"session": session, "out": out, "traj": traj, "control": ctrl}
+    raw = {"session": session, "out": out, "traj": traj, "control": ctrl}
+    if first is not None:
+        raw["first"] = first
+    return raw
 
 
 def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None):
@@ -286,9 +290,16 @@ def run_herding_session(spec: RunSpec, session: int, seed: np.random.SeedSequenc
     Q = np.zeros((sc.grid.n_states + 1, sc.grid.n_actions))  # + the all-zero row, Q0 = 0
     agent = spec.agent.params()
     out = np.zeros((spec.episodes, 4 + tab.N_SOURCES))
+    first = np.zeros((spec.steps + 1, 3))  # the first training episode (Figure 5.4)
     for start in range(0, spec.episodes, 5):
         n = min(5, spec.episodes - start)
-        bad = hd.run_episodes(env, Q, n, agent, sc.grid, tutor, rng, out[start : start + n])
+        if start == 0:
+            bad = hd.run_episodes(env, Q, 1, agent, sc.grid, tutor, rng, out[:1], first)
+            if bad < 0 and n > 1:
+                bad = hd.run_episodes(env, Q, n - 1, agent, sc.grid, tutor, rng, out[1:n])
+                bad = bad + 1 if bad >= 0 else bad
+        else:
+            bad = hd.run_episodes(env, Q, n, agent, sc.grid, tutor, rng, out[start : start + n])
         if bad >= 0:
             raise NumericalFault(
                 f"session {session}, episode {start + bad + 1}: a NaN or infinite return or "
@@ -301,7 +312,7 @@ def run_herding_session(spec: RunSpec, session: int, seed: np.random.SeedSequenc
     hd.run_episodes(env, Q, 1, agent.evaluation(), sc.grid, tutor, rng, ev, traj)
     dist = traj[~np.isnan(traj[:, 2]), 2]  # the target's distance from the goal
     control = metrics.control_metrics(dist, sc.env.get("rho_g", 5.0), float(ev[0, 0]))
-    return _raw(session, out, traj, control)
+    return _raw(session, out, traj, control, first)
 
 
 def session_records(spec: RunSpec, raw: dict) -> dict:
@@ -336,7 +347,19 @@ def session_records(spec: RunSpec, raw: dict) -> dict:
             "error": traj[:, 2],
         }
     )
-    return {"session": session, "episodes": episodes, "control": control, "greedy": greedy}
+    records = {"session": session, "episodes": episodes, "control": control, "greedy": greedy}
+    if "first" in raw:
+        f = raw["first"]
+        records["first"] = pd.DataFrame(
+            {
+                "session": session,
+                "k": np.arange(f.shape[0]),
+                "x1": f[:, 0],
+                "x2": f[:, 1],
+                "error": f[:, 2],
+            }
+        )
+    return records
 
 
 # --- per-session files: the unit of resume -----------------------------------------------------
@@ -351,7 +374,7 @@ def _session_path(run_dir: Path, session: int) -> Path:
 def save_session(run_dir: Path, raw: dict) -> None:
     def write(tmp: Path):
         with open(tmp, "wb") as f:
-            np.savez(f, out=raw["out"], traj=raw["traj"], control=raw["control"])
+            np.savez(f, **{k: v for k, v in raw.items() if k != "session"})
 
     io.atomic_write(_session_path(run_dir, raw["session"]), write)
 
@@ -364,6 +387,8 @@ def load_session(run_dir: Path, session: int, spec: RunSpec) -> dict | None:
     try:
         with np.load(path) as z:
             raw = {k: z[k] for k in ("out", "traj", "control")}
+            if "first" in z.files:
+                raw["first"] = z["first"]
     except (OSError, ValueError, KeyError):
         return None  # unreadable or of an older layout: redo it
     if raw["out"].shape[0] != spec.episodes or raw["traj"].shape != (spec.steps + 1, 3):
@@ -560,6 +585,9 @@ def run(
     io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS + extra])
     io.write_csv(run_dir / "control.csv", control[CONTROL_COLUMNS])
     io.write_csv(run_dir / "greedy.csv", greedy[GREEDY_COLUMNS])
+    if "first" in ordered[0]:  # herding: the first training episode of each session
+        first = pd.concat([r["first"] for r in ordered], ignore_index=True)
+        io.write_csv(run_dir / "first_episode.csv", first[GREEDY_COLUMNS])
     io.write_json(run_dir / "run.json", summary)
     return summary
 

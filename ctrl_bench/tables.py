@@ -314,6 +314,8 @@ def _cell(mean, std, n, sessions, dec, bold, fmt) -> str:
 def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
     if table == "mpql":
         return render_mpql(Path(root), fmt)
+    if table == "herding":
+        return render_herding(Path(root), fmt)
     spec = TABLES[table]
     tidy = build(table, Path(root))
     if fmt == "csv":
@@ -434,3 +436,77 @@ def render_mpql(root: Path, fmt: str = "md") -> str:
         + (f"; the latest enters for good at k = {df['k_stay'].max():.0f}." if c2 == n else "."),
     ]
     return "\n".join(lines) + "\n"
+
+
+# --- Section 5.4.1: the four claims of the herding study ---------------------------------------
+
+
+def _herding_runs(root: Path, algo: str) -> list[Run]:
+    return [
+        r
+        for r in find_runs(Path(root))
+        if r.config["env"].get("name") == "herding" and r.config["algo"]["name"] == algo
+    ]
+
+
+def _reached(run: Run) -> tuple[int, int, list[float]]:
+    """Sessions whose greedy rollout brought the target into G and kept it, and their times."""
+    dt = float(run.config["env"]["dt"])
+    k_s = run.control["k_s"]
+    times = [float(k) * dt for k in k_s if pd.notna(k)]
+    return len(times), len(k_s), times
+
+
+def render_herding(root: Path, fmt: str = "md") -> str:
+    """The thesis's four herding claims against our runs (one run per algo under ``root``)."""
+    rows = []
+
+    def fmt_times(ts):
+        return ", ".join(f"{t:.1f}" for t in ts) if ts else "-"
+
+    for algo, claim in (
+        ("tutor", "the tutor alone fails to bring the target into the goal region"),
+        ("ql", "QL's greedy policy still fails after training"),
+    ):
+        runs = _herding_runs(root, algo)
+        if not runs:
+            rows.append((claim, "no run", ""))
+            continue
+        run = min(runs, key=lambda r: r.config["episodes"])
+        n, s, ts = _reached(run)
+        rows.append(
+            (
+                claim,
+                f"{n}/{s} sessions reach the goal (E = {run.config['episodes']})",
+                f"settling time (s): {fmt_times(ts)}",
+            )
+        )
+    runs = _herding_runs(root, "ctql")
+    if runs:
+        run = min(runs, key=lambda r: r.config["episodes"])
+        ep = run.episodes[run.episodes["episode"] == 1]
+        first = ep["settling_time"].dropna().tolist() if "settling_time" in ep else []
+        rows.append(
+            (
+                "CTQL succeeds from its first episode",
+                f"{int(ep['goal'].sum())}/{len(ep)} sessions reach the goal in episode 1",
+                f"settling time (s): {fmt_times(first)}",
+            )
+        )
+        n, s, ts = _reached(run)
+        rows.append(
+            (
+                f"after {run.config['episodes']} episodes CTQL needs < 10 s (thesis: vs "
+                "about 68 s in its first episode)",
+                f"{n}/{s} greedy rollouts reach the goal; "
+                f"{sum(t < 10 for t in ts)}/{s} in under 10 s",
+                f"settling time (s): {fmt_times(ts)}",
+            )
+        )
+    else:
+        rows.append(("CTQL", "no run", ""))
+    if fmt == "csv":
+        return pd.DataFrame(rows, columns=["claim", "ours", "detail"]).to_csv(index=False)
+    out = ["| thesis's claim | what we measured | detail |", "|---|---|---|"]
+    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    return "\n".join(out) + "\n"

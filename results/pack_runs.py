@@ -23,7 +23,9 @@ def main(src: Path, dest: Path) -> None:
         out.mkdir(parents=True)
         for name in ("config.yaml", "run.json", "control.csv"):
             shutil.copy2(run / name, out / name)
-        for name in ("episodes.csv", "greedy.csv"):
+        for name in ("episodes.csv", "greedy.csv", "first_episode.csv"):
+            if not (run / name).exists():
+                continue
             pd.read_csv(run / name).to_csv(
                 out / f"{name}.gz",
                 index=False,

@@ -153,3 +153,24 @@ def test_a_herding_run_records_the_settling_time(cli, tmp_path):
     assert (ep.loc[reached, "settling_time"] > 0).all()
     assert ep.loc[~reached, "settling_time"].isna().all()
     assert (ep["settling_time"].fillna(0) <= 600 * 0.05).all()
+
+
+def test_herding_figures_and_claims_from_runs(cli, tmp_path):
+    for algo, e in (("tutor", 1), ("ql", 3), ("ctql", 3)):
+        cli(
+            "run",
+            "env=herding",
+            f"algo={algo}",
+            "sessions=1",
+            f"episodes={e}",
+            "steps=400",
+            f"out={tmp_path}/{algo}",
+            check=True,
+        )
+    from ctrl_bench import plots, tables
+
+    for fig in ("5.2", "5.3", "5.4", "5.5"):
+        assert plots.render(fig, tmp_path, tmp_path / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
+    claims = tables.render("herding", tmp_path)
+    assert claims.count("sessions reach the goal") == 3 and "no run" not in claims
+    assert (tmp_path / "ctql" / "first_episode.csv").exists()

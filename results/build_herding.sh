@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Figures 5.2-5.5 and the claims table of the herding study from results/herding/runs/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BIN=${BIN:-.venv/bin}
+DIR=results/herding
+for f in 5.2 5.3 5.4 5.5; do
+  $BIN/ctrl-bench plot $f --runs $DIR/runs --output $DIR/fig${f/./_}.png
+done
+$BIN/ctrl-bench table herding --runs $DIR/runs --output $DIR/claims.md
