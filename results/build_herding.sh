@@ -4,6 +4,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 DIR=results/herding
+[ -d $DIR/runs ] || { echo "no herding runs in $DIR/runs"; exit 0; }
 for f in 5.2 5.3 5.4 5.5; do
   $BIN/ctrl-bench plot $f --runs $DIR/runs --output $DIR/fig${f/./_}.png
 done
