@@ -320,14 +320,15 @@ def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
     tidy = build(table, Path(root))
     if fmt == "csv":
         return tidy.to_csv(index=False, float_format="%.6g")
-    header = ["Algorithm"]
+    uneven = tidy["sessions"].nunique() > 1  # rows with different S: show each row's S
+    header = ["Algorithm", "S"] if uneven else ["Algorithm"]
     for _col, head, _dec in METRICS[spec.kind]:
         header.append(head)
         if paper:
             header.append(f"{head} (thesis)")
     rows = []
     for label, g in tidy.groupby("row", sort=False):
-        cells = [label]
+        cells = [label, str(int(g["sessions"].iloc[0]))] if uneven else [label]
         for col, _head, dec in METRICS[spec.kind]:
             r = g[g["metric"] == col].iloc[0]
             cells.append(
@@ -341,7 +342,8 @@ def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
                 else:  # printed as N.A., or not in the thesis
                     cells.append("N.A." if r["thesis_printed"] else "")
         rows.append(cells)
-    n_sessions = int(tidy["sessions"].max())
+    lo, hi = int(tidy["sessions"].min()), int(tidy["sessions"].max())
+    n_sessions = f"{lo}-{hi}, per row in column S" if uneven else str(hi)
     caption = (
         f"Table {table}: {spec.title}. Mean ± std across sessions (S = {n_sessions}); bold: "
         f"Welch's t-test against {LABELS[spec.baseline]} gives p < {ALPHA}; (n/S): sessions "
