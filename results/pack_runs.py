@@ -2,9 +2,11 @@
 
     python results/pack_runs.py SRC DEST
 
-Every run directory under SRC (one holding run.json) is copied to the same relative path under
-DEST with config.yaml, run.json and control.csv as they are, and episodes.csv and greedy.csv
-gzip-compressed (6 significant digits; the tables and figures are rebuilt from this copy).
+Every finished run directory under SRC (one holding run.json) is copied to the same relative
+path under DEST, replacing an earlier copy of it (other runs already under DEST stay):
+config.yaml, run.json and control.csv as they are; episodes.csv, greedy.csv and
+first_episode.csv gzip-compressed (6 significant digits; tables and figures are rebuilt from
+this copy).
 """
 
 import shutil
@@ -15,11 +17,11 @@ import pandas as pd
 
 
 def main(src: Path, dest: Path) -> None:
-    if dest.exists():
-        shutil.rmtree(dest)
     for run_json in sorted(src.rglob("run.json")):
         run = run_json.parent
         out = dest / run.relative_to(src)
+        if out.exists():  # a run packed before: replace it; other runs under DEST stay
+            shutil.rmtree(out)
         out.mkdir(parents=True)
         for name in ("config.yaml", "run.json", "control.csv"):
             shutil.copy2(run / name, out / name)
