@@ -183,12 +183,7 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
     for start in range(0, spec.episodes, chunk):
         n = min(chunk, spec.episodes - start)
         bad = episodes_fn(Q, n, spec.steps, agent, p, rng, out[start : start + n], no_traj)
-        if bad >= 0:
-            what = "Q-value" if np.isfinite(out[start + bad, 0]) else "return"
-            raise NumericalFault(
-                f"session {session}, episode {start + bad + 1}: a NaN or infinite {what}; "
-                "the session stops"
-            )
+        _check(bad, session, start, out)
         if progress is not None:
             progress(session, n)
 
@@ -200,6 +195,16 @@ def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progr
     errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
     control = metrics.control_metrics(errors, sc.goal_radius, float(ev[0, 0]))
     return _raw(session, out, np.column_stack([traj, errors]), control)
+
+
+def _check(bad: int, session: int, start: int, out: np.ndarray) -> None:
+    """Raise :class:`NumericalFault` when a chunk of episodes stopped on a non-finite value."""
+    if bad >= 0:
+        what = "Q-value" if np.isfinite(out[start + bad, 0]) else "return"
+        raise NumericalFault(
+            f"session {session}, episode {start + bad + 1}: a NaN or infinite {what}; "
+            "the session stops"
+        )
 
 
 def _raw(session: int, out: np.ndarray, traj: np.ndarray, control: dict, first=None) -> dict:
@@ -300,11 +305,7 @@ def run_herding_session(spec: RunSpec, session: int, seed: np.random.SeedSequenc
                 bad = bad + 1 if bad >= 0 else bad
         else:
             bad = hd.run_episodes(env, Q, n, agent, sc.grid, tutor, rng, out[start : start + n])
-        if bad >= 0:
-            raise NumericalFault(
-                f"session {session}, episode {start + bad + 1}: a NaN or infinite return or "
-                "Q-value; the session stops"
-            )
+        _check(bad, session, start, out)
         if progress is not None:
             progress(session, n)
     traj = np.zeros((spec.steps + 1, 3))
