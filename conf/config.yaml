@@ -19,6 +19,7 @@ seed: 0            # root seed; session seeds are spawned from it
 engine: fast       # fast: compiled numba loop | gym: Python loop around gymnasium's env
 jobs: null         # session processes in parallel; null = one per core (1 under a parallel launcher)
 session: null      # run only this session index of the S (same seed as in the full run); null = all
+checkpoint_every: ${oc.select:env.checkpoint_every,0}  # deep agents: save the session every this many episodes, resume from it (0: off)
 fresh: false       # true: discard what the run directory holds; false: resume it (same config only)
 out: runs/${now:%Y-%m-%d_%H-%M-%S}   # run directory (the sweep root under -m)
 

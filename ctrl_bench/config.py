@@ -11,6 +11,7 @@ import numbers
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.design import Design, DesignError, minimal_performance_design
 from ctrl_bench.runner import ENGINES, DeepAgent, RunSpec, TabularAgent
+from ctrl_bench.scenarios.carracing import CarRacingScenario
 from ctrl_bench.scenarios.herding import Herding, HerdingGrid
 from ctrl_bench.scenarios.lunar import Lunar
 from ctrl_bench.scenarios.pendulum import REWARDS, Pendulum
@@ -74,7 +75,7 @@ def _choice(cfg, key, allowed):
         raise ConfigError(key, v, "one of " + ", ".join(sorted(allowed)))
 
 
-ENVS = {"pendulum", "lunar", "herding"}
+ENVS = {"pendulum", "lunar", "herding", "carracing"}
 HERDING_ALGOS = {"ql", "ctql", "pctql", "tutor", "random"}
 DEEP_ALGOS = {"dqn", "ctdqn"}
 
@@ -85,8 +86,8 @@ def validate(cfg: dict) -> None:
     _choice(cfg, "algo.name", set(tab.RULES) | DEEP_ALGOS)
     env, algo = cfg["env"]["name"], cfg["algo"]["name"]
     deep = algo in DEEP_ALGOS
-    if env == "lunar" and not deep:
-        raise ConfigError("algo", algo, "env=lunar runs deep agents only: dqn or ctdqn")
+    if env in ("lunar", "carracing") and not deep:
+        raise ConfigError("algo", algo, f"env={env} runs deep agents only: dqn or ctdqn")
     if env == "herding" and algo not in HERDING_ALGOS:
         raise ConfigError("algo", algo, "env=herding runs " + ", ".join(sorted(HERDING_ALGOS)))
     _real(cfg, "omega", 0.0, 1.0)
@@ -97,6 +98,7 @@ def validate(cfg: dict) -> None:
     _choice(cfg, "engine", set(ENGINES))
     _int(cfg, "jobs", 1, optional=True)
     _int(cfg, "session", 0, cfg["sessions"] - 1, optional=True)
+    _int(cfg, "checkpoint_every", 0)
     if not isinstance(_get(cfg, "fresh"), bool):
         raise ConfigError("fresh", cfg["fresh"], "true or false")
     out = _get(cfg, "out")
@@ -110,6 +112,9 @@ def validate(cfg: dict) -> None:
         _validate_pendulum(cfg)
     elif env == "herding":
         _validate_herding(cfg)
+    elif env == "carracing":
+        _validate_carracing(cfg)
+        return
     else:
         _real(cfg, "env.goal_return", -float("inf"), float("inf"))
         _real(cfg, "tutor.T", 0.0, float("inf"), lo_open=True)
@@ -163,10 +168,29 @@ def _validate_deep(cfg: dict) -> None:
     _int(cfg, "algo.batch_size", 1)
     _int(cfg, "algo.learning_starts", 0)
     _int(cfg, "algo.snapshot_episode", 1)
+    _choice(cfg, "algo.policy", {"mlp", "cnn"})
     if cfg["engine"] != "fast":
         raise ConfigError(
             "engine", cfg["engine"], "deep agents run on gymnasium: leave engine=fast"
         )
+
+
+CAR_TUTOR_KEYS = ("l_p", "dy", "acc_speed", "acc_angle", "brk_angle", "brk_speed", "creep_speed",
+                  "max_speed_bar", "edge_threshold")  # fmt: skip
+
+
+def _validate_carracing(cfg: dict) -> None:
+    _real(cfg, "env.lap_fraction", 0.0, 1.0, lo_open=True)
+    _int(cfg, "env.eval_tracks", 1)
+    _int(cfg, "env.eval_seed", 0)
+    _int(cfg, "env.eval_steps", 1)
+    if cfg["algo"]["policy"] != "cnn":
+        raise ConfigError("algo.policy", cfg["algo"]["policy"], "cnn: the agent sees pixels")
+    for k in CAR_TUTOR_KEYS:
+        _real(cfg, f"tutor.{k}", 0.0, float("inf"))
+    grey = _get(cfg, "tutor.road_grey")
+    if not (_is_matrix(grey, 1, 2) and 0 <= grey[0] <= grey[1] <= 255):
+        raise ConfigError("tutor.road_grey", grey, "[low, high] grey levels within [0, 255]")
 
 
 HERDING_POSITIVE = ("dt", "mu", "rho_t", "redraw_every", "v_t_max", "v_h_max", "rho_g")
@@ -202,7 +226,18 @@ def _validate_pendulum(cfg: dict) -> None:
 PENDULUM_KEYS = ("reward", "prize", "prize_radius", "goal_radius", "goal_window", "x0", "x_max")
 
 
-def _scenario(cfg: dict) -> Pendulum | Lunar | Herding:
+def _scenario(cfg: dict) -> Pendulum | Lunar | Herding | CarRacingScenario:
+    if cfg["env"]["name"] == "carracing":
+        e, t = cfg["env"], cfg["tutor"]
+        tutor = {k: float(t[k]) for k in CAR_TUTOR_KEYS}
+        tutor["road_grey"] = tuple(float(v) for v in t["road_grey"])
+        return CarRacingScenario(
+            eval_tracks=int(e["eval_tracks"]),
+            eval_seed=int(e["eval_seed"]),
+            eval_steps=int(e["eval_steps"]),
+            lap_fraction=float(e["lap_fraction"]),
+            tutor=tutor,
+        )
     if cfg["env"]["name"] == "lunar":
         return Lunar(goal_return=float(cfg["env"]["goal_return"]))
     if cfg["env"]["name"] == "herding":
@@ -279,7 +314,12 @@ def _runner_settings(cfg: dict) -> dict:
 def _deep_spec(cfg: dict) -> RunSpec:
     algo, tutor = cfg["algo"], cfg["tutor"]
     K = tutor["K"]
-    K = tuple(tuple(float(v) for v in row) for row in K) if isinstance(K[0], list) else tuple(K)
+    if K is None:  # car racing: an image-processing tutor, no gain
+        K = ()
+    elif isinstance(K[0], list):
+        K = tuple(tuple(float(v) for v in row) for row in K)
+    else:
+        K = tuple(K)
     extra = {k: float(tutor[k]) for k in ("T", "m") if k in tutor}
     return RunSpec(
         scenario=_scenario(cfg),
@@ -294,8 +334,10 @@ def _deep_spec(cfg: dict) -> RunSpec:
             batch_size=int(algo["batch_size"]),
             learning_starts=int(algo["learning_starts"]),
             snapshot_episode=int(algo["snapshot_episode"]),
+            policy=str(algo["policy"]),
         ),
         K=K,
         tutor_kwargs=extra,
+        checkpoint_every=int(cfg["checkpoint_every"]),
         **_runner_settings(cfg),
     )

@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +20,7 @@ import pandas as pd
 from ctrl_bench import io, metrics
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.design import Design
+from ctrl_bench.scenarios.carracing import CarRacingScenario
 from ctrl_bench.scenarios.herding import Herding
 from ctrl_bench.scenarios.lunar import Lunar
 from ctrl_bench.scenarios.pendulum import Pendulum
@@ -38,6 +39,8 @@ EPISODE_COLUMNS = [
 CONTROL_COLUMNS = ["session", "k_s", "e_s", "J_greedy"]
 # the final policy's rollout: x1, x2 = (theta, theta_dot) on the pendulum, (x, y) on the lander
 GREEDY_COLUMNS = ["session", "k", "x1", "x2", "error"]
+# car racing: the greedy policy's return on each fixed evaluation track
+TRACK_COLUMNS = ["session", "track", "seed", "return", "length"]
 
 
 @dataclass(frozen=True)
@@ -103,6 +106,8 @@ class DeepAgent:
     :param batch_size: minibatch sampled at every step
     :param learning_starts: steps of random actions before learning (the thesis has none: 0)
     :param snapshot_episode: the greedy policy's control metrics are taken after this episode
+    :param policy: mlp (dense layers ``net_arch``) or cnn (A.1's convolutional body, then a
+        dense layer of ``net_arch[0]``)
     """
 
     name: str
@@ -115,13 +120,14 @@ class DeepAgent:
     batch_size: int
     learning_starts: int
     snapshot_episode: int
+    policy: str = "mlp"
 
 
 @dataclass(frozen=True)
 class RunSpec:
     """One run: a scenario, an agent, a tutor gain and the runner's settings."""
 
-    scenario: Pendulum | Lunar | Herding
+    scenario: Pendulum | Lunar | Herding | CarRacingScenario
     agent: TabularAgent | DeepAgent
     K: tuple
     sessions: int
@@ -133,6 +139,8 @@ class RunSpec:
     design: Design | None = None  # mpQL's reward design (Chapter 4)
     session: int | None = None  # run only this session of the S (a unit of work for a cluster)
     tutor_kwargs: dict = field(default_factory=dict)  # the tutor's model constants (lunar: T, m)
+    checkpoint_every: int = 0  # deep agents: save the session every this many episodes (0: off)
+    checkpoint_dir: str | None = None  # set by :func:`run`: the run's sessions/ folder
 
 
 def session_seeds(seed: int, sessions: int) -> list[np.random.SeedSequence]:
@@ -218,15 +226,27 @@ def _raw(session: int, out: np.ndarray, traj: np.ndarray, control: dict, first=N
 
 
 def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None):
-    """Train DQN / CT-DQN for E episodes; control metrics of the greedy snapshot (A.1, 5.4)."""
+    """Train DQN / CT-DQN for E episodes; control metrics of the greedy snapshot (A.1, 5.4).
+
+    With ``spec.checkpoint_every`` and ``spec.checkpoint_dir`` the session saves its whole
+    training state every so many episodes and, when started again, continues from the last
+    save: the records equal an uninterrupted run's.
+    """
     import torch
 
-    from ctrl_bench.agents.ctdqn import CTDQN, EpisodeRecorder, EpisodeTargetUpdate
+    from ctrl_bench.agents.ctdqn import (
+        CTDQN,
+        Checkpoint,
+        EpisodeRecorder,
+        EpisodeTargetUpdate,
+        restore_training_state,
+    )
     from ctrl_bench.scenarios import pendulum as pend
 
     torch.set_num_threads(1)  # one thread per session process
     a, sc = spec.agent, spec.scenario
     model_seed, eval_seed = (int(v) for v in seed.generate_state(2) % (2**31))
+    policy_kwargs: dict = {"net_arch": list(a.net_arch)}
     if isinstance(sc, Pendulum):
         env, eval_env = pend.make_deep_env(sc, spec.steps), pend.make_deep_env(sc, spec.steps)
         tutor = pend.ObservationTutor(sc.make_tutor(spec.K))
@@ -234,14 +254,24 @@ def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, 
         def evaluate(model):
             return pend.evaluate_deep(sc, model, eval_env, spec.steps, eval_seed)
     else:
-        env, eval_env = sc.make_deep_env(spec.steps), sc.make_deep_env(spec.steps)
+        env = sc.make_deep_env(spec.steps)
+        eval_steps = getattr(sc, "eval_steps", spec.steps)
+        eval_env = sc.make_deep_env(eval_steps)
         tutor = sc.make_tutor(spec.K, **spec.tutor_kwargs)
 
         def evaluate(model):
-            return sc.evaluate_deep(model, eval_env, spec.steps, eval_seed)
+            return sc.evaluate_deep(model, eval_env, eval_steps, eval_seed)
 
+    if a.policy == "cnn":
+        from ctrl_bench.agents.cnn import ThesisCNN
+
+        policy_kwargs = {
+            "features_extractor_class": ThesisCNN,
+            "features_extractor_kwargs": {"features_dim": int(a.net_arch[0])},
+            "net_arch": [],
+        }
     model = CTDQN(
-        "MlpPolicy",
+        "CnnPolicy" if a.policy == "cnn" else "MlpPolicy",
         env,
         tutor=tutor,
         omega=a.omega,
@@ -255,7 +285,7 @@ def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, 
         target_update_interval=2**62,  # the target is updated per episode, by a callback
         exploration_initial_eps=a.epsilon,  # constant epsilon^rl
         exploration_final_eps=a.epsilon,
-        policy_kwargs={"net_arch": list(a.net_arch)},
+        policy_kwargs=policy_kwargs,
         seed=model_seed,
         device="cpu",
         verbose=0,
@@ -276,10 +306,59 @@ def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, 
             progress(session, 1)
 
     rec = EpisodeRecorder(spec.episodes, tab.N_SOURCES, on_episode)
-    model.learn(total_timesteps=spec.episodes * spec.steps, callback=[EpisodeTargetUpdate(), rec])
+    callbacks = [EpisodeTargetUpdate(), rec]
+    resumed = False
+    if spec.checkpoint_every and spec.checkpoint_dir:
+        path = Path(spec.checkpoint_dir) / f"session_{session:04d}.ckpt"
+        state = _load_checkpoint(path, spec)
+        if state is not None:
+            restore_training_state(model, env, state["training"])
+            rec.out[:] = state["out"]
+            rec.e = int(state["e"])
+            snapshot.update(state["snapshot"])
+            resumed = True
+            if progress is not None:
+                progress(session, rec.e)
+
+        def save(training):
+            _save_checkpoint(
+                path,
+                {
+                    "training": training,
+                    "out": rec.out.copy(),
+                    "e": rec.e,
+                    "snapshot": dict(snapshot),
+                    "shape": rec.out.shape,
+                },  # fmt: skip
+            )
+
+        callbacks.append(Checkpoint(spec.checkpoint_every, save, rec, env))
+    remaining = (spec.episodes - rec.e) * spec.steps
+    model.learn(total_timesteps=remaining, callback=callbacks, reset_num_timesteps=not resumed)
     if not snapshot:  # fewer episodes than the snapshot episode: the final policy
         snapshot["control"], snapshot["traj"] = evaluate(model)
     return _raw(session, rec.out, snapshot["traj"], snapshot["control"])
+
+
+def _save_checkpoint(path: Path, state: dict) -> None:
+    import torch
+
+    io.atomic_write(path, lambda tmp: torch.save(state, tmp))
+
+
+def _load_checkpoint(path: Path, spec: RunSpec) -> dict | None:
+    """A session checkpoint of this spec's shape, or None (absent, unreadable: start over)."""
+    import torch
+
+    if not path.exists():
+        return None
+    try:
+        state = torch.load(path, weights_only=False)
+    except Exception:  # noqa: BLE001 - a torn or foreign file: the session starts over
+        return None
+    if tuple(state.get("shape", ())) != (spec.episodes, 3 + tab.N_SOURCES):
+        return None
+    return state
 
 
 def run_herding_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None):
@@ -339,6 +418,17 @@ def session_records(spec: RunSpec, raw: dict) -> dict:
     )
     if out.shape[1] > 3 + tab.N_SOURCES:  # herding: the time the target needed to reach G
         episodes["settling_time"] = out[:, 3 + tab.N_SOURCES]
+    if isinstance(spec.scenario, CarRacingScenario):
+        tracks = pd.DataFrame(
+            {
+                "session": session,
+                "track": np.arange(traj.shape[0]),
+                "seed": traj[:, 0].astype(np.int64),
+                "return": traj[:, 1],
+                "length": traj[:, 2].astype(np.int64),
+            }
+        )
+        return {"session": session, "episodes": episodes, "control": control, "tracks": tracks}
     greedy = pd.DataFrame(
         {
             "session": session,
@@ -380,6 +470,14 @@ def save_session(run_dir: Path, raw: dict) -> None:
     io.atomic_write(_session_path(run_dir, raw["session"]), write)
 
 
+def traj_shape(spec: RunSpec) -> tuple[int, int]:
+    """Shape of a session's greedy record: the rollout (N + 1, 3), or (tracks, 3) for car
+    racing (track seed, return, length on each evaluation track)."""
+    if isinstance(spec.scenario, CarRacingScenario):
+        return (spec.scenario.eval_tracks, 3)
+    return (spec.steps + 1, 3)
+
+
 def load_session(run_dir: Path, session: int, spec: RunSpec) -> dict | None:
     """A finished session's raw arrays, or None when absent or not of this spec's shape."""
     path = _session_path(run_dir, session)
@@ -392,12 +490,18 @@ def load_session(run_dir: Path, session: int, spec: RunSpec) -> dict | None:
                 raw["first"] = z["first"]
     except (OSError, ValueError, KeyError):
         return None  # unreadable or of an older layout: redo it
-    if raw["out"].shape[0] != spec.episodes or raw["traj"].shape != (spec.steps + 1, 3):
+    if raw["out"].shape[0] != spec.episodes or raw["traj"].shape != traj_shape(spec):
         return None
     return {"session": session, **raw}
 
 
-IGNORED_FOR_RESUME = ("out", "jobs", "fresh")  # keys that do not change a run's results
+# keys that do not change a run's results
+IGNORED_FOR_RESUME = ("out", "jobs", "fresh", "checkpoint_every")
+
+
+# keys added after runs were made, with the value that reproduces those runs: a run directory
+# whose config lacks one resumes when the new config holds that value
+NEW_KEY_DEFAULTS = {"algo.policy": "mlp"}
 
 
 def _config_diff(old: dict, new: dict, prefix: str = "") -> list[str]:
@@ -405,6 +509,8 @@ def _config_diff(old: dict, new: dict, prefix: str = "") -> list[str]:
     for key in sorted(set(old) | set(new)):
         full = f"{prefix}{key}"
         if not prefix and key in IGNORED_FOR_RESUME:
+            continue
+        if key not in old and full in NEW_KEY_DEFAULTS and new[key] == NEW_KEY_DEFAULTS[full]:
             continue
         a, b = old.get(key, "<missing>"), new.get(key, "<missing>")
         if isinstance(a, dict) and isinstance(b, dict):
@@ -546,10 +652,13 @@ def run(
     raws = {i: r for i in wanted if (r := load_session(run_dir, i, spec)) is not None}
     todo = {i: seeds[i] for i in wanted if i not in raws}
 
+    if spec.checkpoint_every:
+        spec = replace(spec, checkpoint_dir=str(run_dir / SESSIONS_DIR))
     progress = Progress(len(todo), spec.episodes, label=run_dir.name, quiet=quiet)
     try:
         for raw in _iter_sessions(spec, todo, progress):
             save_session(run_dir, raw)
+            _session_path(run_dir, raw["session"]).with_suffix(".ckpt").unlink(missing_ok=True)
             raws[raw["session"]] = raw
             progress.session_done()
     finally:
@@ -558,7 +667,6 @@ def run(
 
     episodes = pd.concat([r["episodes"] for r in ordered], ignore_index=True)
     control = pd.DataFrame([{"session": r["session"], **r["control"]} for r in ordered])
-    greedy = pd.concat([r["greedy"] for r in ordered], ignore_index=True)
     per_session = [
         {
             "session": r["session"],
@@ -585,7 +693,12 @@ def run(
     extra = [c for c in episodes.columns if c not in EPISODE_COLUMNS]
     io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS + extra])
     io.write_csv(run_dir / "control.csv", control[CONTROL_COLUMNS])
-    io.write_csv(run_dir / "greedy.csv", greedy[GREEDY_COLUMNS])
+    if "tracks" in ordered[0]:  # car racing: the greedy policy on each evaluation track
+        tracks = pd.concat([r["tracks"] for r in ordered], ignore_index=True)
+        io.write_csv(run_dir / "tracks.csv", tracks[TRACK_COLUMNS])
+    else:
+        greedy = pd.concat([r["greedy"] for r in ordered], ignore_index=True)
+        io.write_csv(run_dir / "greedy.csv", greedy[GREEDY_COLUMNS])
     if "first" in ordered[0]:  # herding: the first training episode of each session
         first = pd.concat([r["first"] for r in ordered], ignore_index=True)
         io.write_csv(run_dir / "first_episode.csv", first[GREEDY_COLUMNS])

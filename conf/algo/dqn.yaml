@@ -1,6 +1,7 @@
 # DQN (stable-baselines3), the CT-DQN class with omega = 0. Hyperparameters follow the env's
 # Appendix A.1 block (env.dqn); each can be overridden here (algo.learning_rate=...).
 name: dqn
+policy: ${oc.select:env.dqn.policy,mlp}  # mlp, or cnn on pixels (car racing)
 net_arch: ${env.dqn.net_arch}
 learning_rate: ${env.dqn.learning_rate}
 gamma: ${env.dqn.gamma}

@@ -119,3 +119,90 @@ class EpisodeRecorder(BaseCallback):
         if self.on_episode is not None:
             self.on_episode(self.e, self)
         return self.e < self.episodes
+
+
+# --- checkpoints: resume a session mid-way with the records an uninterrupted run would give --
+
+
+def training_state(model: DQN, env) -> dict:
+    """Everything a CT-DQN session's future depends on, taken between two steps: weights,
+    optimiser, replay buffer, counters, every RNG (numpy's global one draws the exploration and
+    the minibatches), and the track generator's state before the reset that began the current
+    episode (``env.rng_state``; the env is rebuilt from it, so checkpoints sit at episode starts).
+    """
+    import random
+
+    import torch
+
+    rb = model.replay_buffer
+    buffer = {k: v for k, v in vars(rb).items() if isinstance(v, np.ndarray)}
+    return {
+        "policy": model.policy.state_dict(),
+        "optimizer": model.policy.optimizer.state_dict(),
+        "buffer": buffer,
+        "buffer_pos": (rb.pos, rb.full),
+        "counters": {
+            k: getattr(model, k)
+            for k in ("num_timesteps", "_n_calls", "_n_updates", "_episode_num")
+        },
+        "rng": {
+            "numpy": np.random.get_state(),  # noqa: NPY002
+            "torch": torch.get_rng_state(),
+            "python": random.getstate(),
+            "action_space": model.action_space.np_random.bit_generator.state,
+        },
+        "env_rng": env.rng_state,
+    }
+
+
+def restore_training_state(model: DQN, env, state: dict) -> None:
+    """Inverse of :func:`training_state` on a freshly built model and env of the same config:
+    replays the reset that began the checkpoint's episode, then restores every RNG."""
+    import random
+
+    import torch
+
+    model.policy.load_state_dict(state["policy"])
+    model.policy.optimizer.load_state_dict(state["optimizer"])
+    rb = model.replay_buffer
+    for k, v in state["buffer"].items():
+        getattr(rb, k)[...] = v
+    rb.pos, rb.full = state["buffer_pos"]
+    for k, v in state["counters"].items():
+        setattr(model, k, v)
+    if state["env_rng"] is None:
+        raise ValueError("checkpoint taken before the first episode ended: cannot restore")
+    env.restore_rng(state["env_rng"])
+    vec = model.get_env()
+    obs, _ = vec.envs[0].reset()  # the same track, generated afresh
+    model._last_obs = obs[None]
+    model._last_episode_starts = np.ones((1,), dtype=bool)
+    rng = state["rng"]
+    np.random.set_state(rng["numpy"])  # noqa: NPY002
+    torch.set_rng_state(rng["torch"])
+    random.setstate(rng["python"])
+    model.action_space.np_random.bit_generator.state = rng["action_space"]
+
+
+class Checkpoint(BaseCallback):
+    """Save the session every ``every`` episodes, at the first step boundary after the episode's
+    last transition is stored and trained on (the start of the next rollout).
+
+    :param save: called with the :func:`training_state` dict
+    :param recorder: the session's :class:`EpisodeRecorder` (episode count)
+    :param env: the training env (its ``rng_state``)
+    """
+
+    def __init__(self, every: int, save: Callable[[dict], None], recorder, env):
+        super().__init__()
+        self.every, self.save, self.recorder, self.env = every, save, recorder, env
+        self._saved = recorder.e
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        e = self.recorder.e
+        if e > self._saved and e % self.every == 0 and e < self.recorder.episodes:
+            self.save(training_state(self.model, self.env))
+            self._saved = e

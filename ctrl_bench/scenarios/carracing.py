@@ -1,0 +1,277 @@
+"""Car racing from pixels (thesis Sections 3.3.3 and 5.4.4; deep agents only).
+
+Gymnasium's ``CarRacing-v3`` with its 5 discrete actions (0 nothing, 1 steer left, 2 steer
+right, 3 gas, 4 brake). The agent sees ``(3, 94, 94)`` uint8: the last three frames, each the
+96 x 96 RGB frame turned to grey (ITU-R 601 luma) and cropped by one pixel left and right and
+two at the bottom (below the indicator bars, which stay in view). Episodes end after N steps,
+when the car leaves the playfield (gymnasium's own "too far from the track" rule, -100), or once
+95% of the track's tiles are visited.
+
+The tutor (5.4.4) reads the newest frame of that observation: road margins by the Roberts
+operator, a look-ahead point ``l_p`` pixels in front of the car, two lines ``+/- dy`` pixels
+around it, the road direction from where those lines cross the margin nearer the look-ahead
+point, and the speed from the white indicator bar. Geometry (image coordinates of the crop,
+x to the right, y down): the car sits still at the centre of its own view, pointing up.
+
+The control metric is the mean return of the greedy policy over fixed evaluation tracks
+(the same track seeds for every algorithm, Section 5.4.4).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+NOOP, LEFT, RIGHT, GAS, BRAKE = 0, 1, 2, 3, 4
+N_ACTIONS = 5
+FRAME = 96  # CarRacing-v3's state frame is 96 x 96 RGB
+CROP_ROWS = slice(0, 94)  # drop the two bottom rows (black, below the bars)
+CROP_COLS = slice(1, 95)  # drop one column each side
+SIDE = 94
+STACK = 3
+LUMA = np.array([0.299, 0.587, 0.114])
+# Where things are in the cropped frame (measured on CarRacing-v3 renders, see the tests):
+CAR_X, CAR_Y = 46.5, 71.5  # the car's centre of mass (between pixel centres)
+CAR_BOX = (slice(64, 80), slice(43, 51))  # the car's pixels: masked out of the edge map
+PANEL_ROW = 84  # the indicator panel (black) starts at this row
+SPEED_COL = 11  # the true-speed bar (white) occupies columns 11-13
+
+
+def to_gray(frame: np.ndarray) -> np.ndarray:
+    """One 96 x 96 x 3 RGB frame -> the agent's 94 x 94 uint8 grey frame."""
+    crop = np.asarray(frame)[CROP_ROWS, CROP_COLS].astype(np.float32)
+    return np.clip(crop @ LUMA.astype(np.float32) + 0.5, 0, 255).astype(np.uint8)
+
+
+def speed_bar(gray: np.ndarray) -> float:
+    """Height of the true-speed indicator bar in pixels (sub-pixel: the bar is anti-aliased)."""
+    return float(np.asarray(gray)[PANEL_ROW:, SPEED_COL].sum()) / 255.0
+
+
+def _crossings(row: np.ndarray) -> np.ndarray:
+    """Centres of the runs of edge pixels along one image row."""
+    idx = np.flatnonzero(row)
+    if idx.size == 0:
+        return idx.astype(float)
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.r_[idx[0], idx[breaks + 1]]
+    ends = np.r_[idx[breaks], idx[-1]]
+    # roberts(image)[i, j] measures the differences between pixels j and j + 1: + 0.5
+    return (starts + ends) / 2.0 + 0.5
+
+
+@dataclass(frozen=True)
+class CarTutor:
+    """The image-processing tutor of Section 5.4.4, from one frame to one of the 5 actions.
+
+    :param l_p: look-ahead distance of p_h in front of the car, pixels
+    :param dy: half the distance between the two horizontal lines, pixels
+    :param acc_speed: accelerate below this fraction of ``max_speed_bar`` ...
+    :param acc_angle: ... when |theta| is below this angle, degrees
+    :param brk_angle: brake when |theta| is above this angle, degrees ...
+    :param brk_speed: ... and the speed is above this fraction of ``max_speed_bar``
+    :param creep_speed: below this fraction of ``max_speed_bar`` accelerate whatever theta
+        (steering does not turn a car at rest)
+    :param max_speed_bar: the speed bar's height at the car's top speed, pixels
+    :param edge_threshold: Roberts magnitude (grey in [0, 1]) that marks a road margin
+    :param road_grey: the road's grey levels (grass is above 150), for the on-road test
+    """
+
+    l_p: float = 10.0
+    dy: float = 2.0
+    acc_speed: float = 0.4
+    acc_angle: float = 15.0
+    brk_angle: float = 50.0
+    brk_speed: float = 0.2
+    creep_speed: float = 0.08
+    max_speed_bar: float = 5.0
+    edge_threshold: float = 0.1
+    road_grey: tuple[float, float] = (80.0, 135.0)
+
+    def frame(self, obs: np.ndarray) -> np.ndarray:
+        """The grey 94 x 94 frame the tutor reads: the newest of a stacked observation, or an
+        RGB frame converted as the env does."""
+        obs = np.asarray(obs)
+        if obs.ndim == 3 and obs.shape[-1] == 3 and obs.shape[0] == FRAME:
+            return to_gray(obs)
+        if obs.ndim == 3:
+            return obs[-1]
+        return obs
+
+    def edges(self, gray: np.ndarray) -> np.ndarray:
+        """Road margins: the Roberts operator on the view above the panel, car masked out."""
+        from skimage.filters import roberts
+
+        view = gray[:PANEL_ROW].astype(np.float64) / 255.0
+        e = roberts(view) > self.edge_threshold
+        e[CAR_BOX] = False
+        return e
+
+    def angle(self, gray: np.ndarray) -> tuple[float | None, bool]:
+        """theta, the road's direction relative to the car's (degrees, > 0: the road heads
+        right), and whether the car is on the road. theta is None when no margin is seen."""
+        e = self.edges(gray)
+        y_h = CAR_Y - self.l_p
+        rows = (int(math.floor(y_h - self.dy)), int(math.floor(y_h + self.dy)))  # ahead, behind
+        pts = [_crossings(e[r]) for r in rows]
+        if all(p.size == 0 for p in pts):
+            # neither line meets a margin (far off the road): head for the nearest margin
+            # pixel in view, the off-road rule of Figure 5.11 (b) widened to the whole frame
+            ys, xs = np.nonzero(e)
+            if ys.size == 0:
+                return None, False
+            i = int(np.argmin((xs + 0.5 - CAR_X) ** 2 + (ys + 0.5 - CAR_Y) ** 2))
+            vx, vy = xs[i] + 0.5 - CAR_X, ys[i] + 0.5 - CAR_Y
+            return math.degrees(math.atan2(vx, -vy)), False
+        left = [p[p < CAR_X] for p in pts]
+        right = [p[p > CAR_X] for p in pts]
+        seen = {"left": all(s.size for s in left), "right": all(s.size for s in right)}
+        on_road = seen["left"] and seen["right"]  # the four points of Figure 5.11 (a)
+        # the footnote's case (fewer than four points, yet on the road) is common at 94 x 94 on
+        # sharp bends, where one margin leaves the lines: then the road colour under p_h
+        # decides, and the margin still crossed by both lines gives the direction
+        if not on_road and (seen["left"] or seen["right"]) and self.on_road(gray, y_h):
+            on_road = True
+        if on_road:
+            # the inner margins: nearest crossing on each side; the side nearer p_h
+            xl = [s.max() for s in left] if seen["left"] else None
+            xr = [s.min() for s in right] if seen["right"] else None
+            d_left = CAR_X - (xl[0] + xl[1]) / 2 if xl else math.inf
+            d_right = (xr[0] + xr[1]) / 2 - CAR_X if xr else math.inf
+            x = xl if d_left <= d_right else xr
+            vx, vy = x[0] - x[1], rows[0] - rows[1]
+        else:
+            # off the road: towards the crossing nearest the car
+            cand = [(abs(x - CAR_X) ** 2 + (r + 0.5 - CAR_Y) ** 2, x, r + 0.5)
+                    for p, r in zip(pts, rows, strict=True) for x in p]  # fmt: skip
+            _, x, y = min(cand)
+            vx, vy = x - CAR_X, y - CAR_Y
+        # angle from the car's heading (0, -1) to v_road, positive clockwise (to the right)
+        return math.degrees(math.atan2(vx, -vy)), on_road
+
+    def on_road(self, gray: np.ndarray, y: float) -> bool:
+        """Whether the pixels around (CAR_X, y) have the road's grey (not the grass's)."""
+        r, c = int(y), int(CAR_X)
+        patch = gray[r - 1 : r + 2, c - 1 : c + 2]
+        return bool(self.road_grey[0] <= np.median(patch) <= self.road_grey[1])
+
+    def speed(self, gray: np.ndarray) -> float:
+        """Speed as a fraction of the top speed, from the indicator bar."""
+        return speed_bar(gray) / self.max_speed_bar
+
+    def __call__(self, obs) -> int:
+        gray = self.frame(obs)
+        theta, _ = self.angle(gray)
+        s = self.speed(gray)
+        if theta is None:  # no margin in sight (e.g. the opening zoom): keep moving
+            return GAS if s < self.acc_speed else NOOP
+        if s < self.creep_speed:  # too slow for steering to turn the car
+            return GAS
+        if abs(theta) > self.brk_angle and s > self.brk_speed:
+            return BRAKE
+        if s < self.acc_speed and abs(theta) < self.acc_angle:
+            return GAS
+        if theta > 0:
+            return RIGHT
+        if theta < 0:
+            return LEFT
+        return NOOP
+
+
+def make_env(steps: int, lap_fraction: float = 0.95):
+    """CarRacing-v3 (discrete) as the agent sees it: stacked grey frames, the thesis's ends."""
+    import gymnasium as gym
+
+    from ctrl_bench.scenarios.carracing_render import FastCarRacing
+
+    class _Env(gym.Wrapper):
+        def __init__(self):
+            base = FastCarRacing(continuous=False)
+            super().__init__(gym.wrappers.TimeLimit(base, max_episode_steps=steps))
+            self.observation_space = gym.spaces.Box(0, 255, (STACK, SIDE, SIDE), np.uint8)
+            self._stack = np.zeros((STACK, SIDE, SIDE), np.uint8)
+            self.rng_state = None  # the track generator's state before the last reset
+
+        def reset(self, **kwargs):
+            if kwargs.get("seed") is None:
+                self.rng_state = self.env.unwrapped.np_random.bit_generator.state
+            frame, info = self.env.reset(**kwargs)
+            if kwargs.get("seed") is not None:
+                self.rng_state = None
+            self._stack[:] = to_gray(frame)
+            return self._stack.copy(), info
+
+        def step(self, action):
+            frame, r, terminated, truncated, info = self.env.step(int(action))
+            self._stack[:-1] = self._stack[1:]
+            self._stack[-1] = to_gray(frame)
+            base = self.env.unwrapped
+            if not terminated and base.tile_visited_count >= lap_fraction * len(base.track):
+                terminated = True  # 95% of the track visited (3.3.3)
+            if terminated or truncated:
+                info["goal"] = False  # no goal condition in this scenario (3.3.3)
+            return self._stack.copy(), r, terminated, truncated, info
+
+        def restore_rng(self, state: dict) -> None:
+            """Set the track generator to ``state`` (a checkpoint's), for the next reset."""
+            self.env.unwrapped.np_random.bit_generator.state = state
+
+    return _Env()
+
+
+@dataclass(frozen=True)
+class CarRacingScenario:
+    """The car racing scenario: env factory, tutor, greedy evaluation on fixed tracks.
+
+    :param eval_tracks: number of evaluation tracks (30 in 5.4.4)
+    :param eval_seed: the first evaluation track's seed; tracks are eval_seed, eval_seed + 1, ...
+    :param eval_steps: step limit of an evaluation episode
+    :param lap_fraction: an episode ends once this fraction of the tiles is visited
+    :param tutor: the tutor's parameters (:class:`CarTutor`)
+    """
+
+    eval_tracks: int = 30
+    eval_seed: int = 1_000_000
+    eval_steps: int = 1000
+    lap_fraction: float = 0.95
+    tutor: dict | None = None
+
+    def make_deep_env(self, steps: int):
+        return make_env(steps, self.lap_fraction)
+
+    def make_tutor(self, K=None, **kwargs) -> CarTutor:
+        return CarTutor(**{**(self.tutor or {}), **kwargs})
+
+    def track_seeds(self) -> list[int]:
+        return [self.eval_seed + i for i in range(self.eval_tracks)]
+
+    def evaluate_deep(self, model, env, steps: int, seed: int, policy=None):
+        """Greedy returns on the fixed evaluation tracks (``seed`` is unused: the tracks are the
+        same for every run). Returns the control metrics and a (tracks, 3) array of (track seed,
+        return, steps)."""
+        rows = []
+        for track in self.track_seeds():
+            ret, n = evaluate_track(env, model, track, self.eval_steps, policy)
+            rows.append((track, ret, n))
+        traj = np.array(rows, dtype=float)
+        return {"k_s": None, "e_s": None, "J_greedy": float(traj[:, 1].mean())}, traj
+
+
+def evaluate_track(env, model, track: int, steps: int, policy=None) -> tuple[float, int]:
+    """Return and length of one episode on track ``track``: the greedy model, or ``policy``
+    (obs -> action) when given."""
+    obs, _ = env.reset(seed=track)
+    ret, n = 0.0, 0
+    while n < steps:
+        if policy is None:
+            action, _ = model.predict(obs, deterministic=True)
+        else:
+            action = policy(obs)
+        obs, r, terminated, truncated, _ = env.step(int(action))
+        ret += float(r)
+        n += 1
+        if terminated or truncated:
+            break
+    return ret, n
