@@ -269,6 +269,8 @@ def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, 
             "features_extractor_class": ThesisCNN,
             "features_extractor_kwargs": {"features_dim": int(a.net_arch[0])},
             "net_arch": [],
+            # the fused CPU Adam: a quarter of the default's time on this network, same maths
+            "optimizer_kwargs": {"fused": True},
         }
     model = CTDQN(
         "CnnPolicy" if a.policy == "cnn" else "MlpPolicy",
