@@ -25,6 +25,7 @@ lint: install
 bench: install
 	$(BIN)/python bench/bench_engines.py
 	$(BIN)/python bench/bench_ctdqn.py
+	$(BIN)/python bench/bench_carracing.py
 
 # Full-scale Tables 5.1-5.4 (S=10, E=10000, N=400, every row) into results/tabular/, and the
 # Chapter 4 mpQL study (S=10, E=1000, N=1500) into results/mpql/: train, pack, build.

@@ -7,7 +7,8 @@
   QL's greedy policy after training, CTQL's first episode, CTQL's greedy policy after training;
 - 5.7: tutor share per episode (moving average), CTQL / pCTQL (omega = 0.01), reward (3.8);
 - 5.8 and 5.10: return per episode of DQN and CT-DQN, pendulum (window 10) and lander (100);
-- 5.9: the lander under the tutor alone and without control (no runs needed).
+- 5.9: the lander under the tutor alone and without control (no runs needed);
+- 5.12: return per episode of DQN and CT-DQN (omega = 0.05), car racing (window 50).
 """
 
 from __future__ import annotations
@@ -134,6 +135,21 @@ def fig_5_10(runs, ax):
         ax,
         reward=None,
         env="lunar",
+    )
+
+
+def fig_5_12(runs, ax):
+    _per_episode(
+        "5.12",
+        runs,
+        "return",
+        "J_e (return per episode)",
+        [("dqn", None), ("ctdqn", 0.05)],
+        "Return per episode, car racing, DQN and CT-DQN",
+        ax,
+        reward=None,
+        env="carracing",
+        window=50,
     )
 
 
@@ -296,6 +312,7 @@ FIGURES = {
     "5.8": fig_5_8,
     "5.9": fig_5_9,
     "5.10": fig_5_10,
+    "5.12": fig_5_12,
 }
 NEEDS_NO_RUNS = ("5.9",)
 

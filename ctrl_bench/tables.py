@@ -94,6 +94,22 @@ TABLES = {
         ("dqn", "ctdqn"),
         baseline="dqn",
     ),
+    "5.9": TableSpec(
+        "Learning metrics, car racing, DQN and CT-DQN",
+        "learning_car",
+        "carracing",
+        None,
+        ("dqn", "ctdqn"),
+        baseline="dqn",
+    ),
+    "5.10": TableSpec(
+        "Control metrics, car racing, DQN and CT-DQN",
+        "control_car",
+        "carracing",
+        None,
+        ("dqn", "ctdqn"),
+        baseline="dqn",
+    ),
 }
 
 # (column, header, decimals)
@@ -106,7 +122,13 @@ METRICS = {
     ],
     "learning_deep": [("E_t", "E_t", 0), ("J_avg", "J_avg", 1), ("J_avg_t", "J_avg,t", 1)],
     "control_deep": [("k_s", "k_s", 0), ("e_s", "e_s", 2), ("J_greedy", "J^pi_g", 1)],
+    # car racing has no goal condition (3.3.3): E_t, J_avg,t, k_s and e_s do not exist
+    "learning_car": [("J_avg", "J_avg", 1)],
+    # J^pi_g: each session's mean over the evaluation tracks, then across sessions; per track:
+    # every (session, track) return pooled, the spread a reader of Table 5.10 sees
+    "control_car": [("J_greedy", "J^pi_g", 1), ("J_greedy_tracks", "J^pi_g per track", 1)],
 }
+POOLED = ("J_greedy_tracks",)  # metrics whose cells hold several values per session
 LABELS = {
     "ql": "QL",
     "ctql": "CTQL",
@@ -130,6 +152,7 @@ class Run:
     config: dict
     episodes: pd.DataFrame
     control: pd.DataFrame
+    tracks: pd.DataFrame | None = None  # car racing: the greedy returns per evaluation track
 
 
 def _read_csv(path: Path, required: list[str]) -> pd.DataFrame:
@@ -163,7 +186,10 @@ def load_run(path: Path) -> Run:
         if not pd.api.types.is_numeric_dtype(episodes[col]):
             raise TableError(f"{ep_path}: column {col!r} is not numeric")
     control = _read_csv(path / "control.csv", ["session", "k_s", "e_s", "J_greedy"])
-    return Run(path, config, episodes, control)
+    tracks = None
+    if (path / "tracks.csv").exists():
+        tracks = _read_csv(path / "tracks.csv", ["session", "track", "return"])
+    return Run(path, config, episodes, control, tracks)
 
 
 def find_runs(root: Path) -> list[Run]:
@@ -200,6 +226,9 @@ def session_metrics(run: Run) -> pd.DataFrame:
                 e_s_over_xmax=100.0 * e_s / x_max if pd.notna(e_s) else None,
                 J_greedy=c["J_greedy"],
             )
+        if run.tracks is not None:
+            row["J_greedy_tracks"] = run.tracks.loc[run.tracks["session"] == session, "return"]
+            row["J_greedy_tracks"] = row["J_greedy_tracks"].to_numpy(dtype=float)
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -268,11 +297,11 @@ def build(table: str, root: Path) -> pd.DataFrame:
     for key, df in groups.items():
         algo, omega = key
         for col, _header, _dec in METRICS[spec.kind]:
-            values = df.get(col, [])
+            values = _values(df, col)
             mean, std, n = stats.mean_std(values)
             p = None
             if base is not None and key != (spec.baseline, None) and col in base:
-                p = stats.welch_p(values, base[col])
+                p = stats.welch_p(values, _values(base, col))
             pap = paper[(paper["algorithm"] == LABELS.get(algo, algo)) & (paper["metric"] == col)]
             if omega is None:
                 pap = pap[pap["omega"].isna()]
@@ -297,6 +326,13 @@ def build(table: str, root: Path) -> pd.DataFrame:
                 }
             )
     return pd.DataFrame(lines)
+
+
+def _values(df: pd.DataFrame, col: str):
+    """A metric's values in a row: one per session, or all of them for a pooled metric."""
+    if col in POOLED:
+        return np.concatenate(list(df[col])) if col in df and len(df) else np.array([])
+    return df.get(col, [])
 
 
 def _cell(mean, std, n, sessions, dec, bold, fmt) -> str:
@@ -349,6 +385,11 @@ def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
         f"Welch's t-test against {LABELS[spec.baseline]} gives p < {ALPHA}; (n/S): sessions "
         "where the metric exists."
     )
+    if any(col in POOLED for col, _h, _d in METRICS[spec.kind]):
+        caption += (
+            " Per track: the greedy returns on every evaluation track of every session pooled, "
+            "Welch's test on those."
+        )
     if fmt == "tex":
         cols = "l" + "c" * (len(header) - 1)
         body = "\n".join(" & ".join(r) + r" \\" for r in rows)
