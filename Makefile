@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint bench reproduce reproduce-deep tables demo clean
+.PHONY: install test lint bench reproduce reproduce-deep reproduce-car tables demo clean
 
 install: $(STAMP)
 
@@ -39,10 +39,16 @@ tables: install
 	bash results/build_mpql.sh
 	bash results/build_deep.sh
 	bash results/build_herding.sh
+	bash results/build_carracing.sh
 
 # Tables 5.5-5.8 (DQN / CT-DQN): minutes for the pendulum, hours of CPU for the lander.
 reproduce-deep: install
 	bash results/reproduce_deep.sh
+
+# Car racing from pixels, Tables 5.9-5.10 (SCALE=full, the default: many CPU-hours, resumable;
+# SCALE=reduced: about an hour).
+reproduce-car: install
+	SCALE=$(or $(SCALE),full) bash results/reproduce_carracing.sh
 
 # A small but real experiment (about a minute): QL, CTQL, pCTQL; prints Table 5.1.
 demo: install

@@ -112,7 +112,8 @@ def main() -> None:
         for fused in (True, False):
             train[fused].append(train_sps(args.train_steps, fused))
     f, d = statistics.median(train[True]), statistics.median(train[False])
-    print(f"CT-DQN training steps/s (CNN, batch 64 every step, one thread), {args.train_steps} steps:")
+    what = "CNN, batch 64 every step, one thread"
+    print(f"CT-DQN training steps/s ({what}), {args.train_steps} steps:")
     print(f"  fused Adam (ours)  {f:6.1f}")
     print(f"  default Adam       {d:6.1f}   fused / default = x{f / d:.2f}")
 

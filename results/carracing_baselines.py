@@ -53,9 +53,10 @@ def main() -> None:
     mr, sr, _ = stats.mean_std(r)
     p = stats.welch_p(t, r)
     better = int((t.to_numpy() > r.to_numpy()).sum())
+    last = sc.eval_seed + args.tracks - 1
     text = f"""# Car racing: the tutor alone against the random policy
 
-On the {args.tracks} fixed evaluation tracks (seeds {sc.eval_seed}-{sc.eval_seed + args.tracks - 1}),
+On the {args.tracks} fixed evaluation tracks (seeds {sc.eval_seed}-{last}),
 one episode of at most {args.steps} steps each; per-track returns in `baselines.csv`.
 
 | Policy | J (mean ± std over tracks) |

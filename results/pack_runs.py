@@ -4,7 +4,7 @@
 
 Every finished run directory under SRC (one holding run.json) is copied to the same relative
 path under DEST, replacing an earlier copy of it (other runs already under DEST stay):
-config.yaml, run.json and control.csv as they are; episodes.csv, greedy.csv and
+config.yaml, run.json, control.csv and tracks.csv as they are; episodes.csv, greedy.csv and
 first_episode.csv gzip-compressed (6 significant digits; tables and figures are rebuilt from
 this copy).
 """
@@ -23,8 +23,9 @@ def main(src: Path, dest: Path) -> None:
         if out.exists():  # a run packed before: replace it; other runs under DEST stay
             shutil.rmtree(out)
         out.mkdir(parents=True)
-        for name in ("config.yaml", "run.json", "control.csv"):
-            shutil.copy2(run / name, out / name)
+        for name in ("config.yaml", "run.json", "control.csv", "tracks.csv"):
+            if (run / name).exists():  # tracks.csv: car racing only
+                shutil.copy2(run / name, out / name)
         for name in ("episodes.csv", "greedy.csv", "first_episode.csv"):
             if not (run / name).exists():
                 continue

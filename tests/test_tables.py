@@ -133,8 +133,8 @@ def test_figures_from_runs(runs, tmp_path):
 
 def test_paper_values_cover_tables_5_1_to_5_4():
     p = tables.paper_values()
-    assert set(p["table"]) == {"5.1", "5.2", "5.3", "5.4", "5.5", "5.6", "5.7", "5.8"}
-    assert len(p) == 7 * 3 + 6 * 3 + 7 * 2 + 6 * 2 + 4 * 3 * 4
+    assert set(p["table"]) == {f"5.{i}" for i in range(1, 11)}
+    assert len(p) == 7 * 3 + 6 * 3 + 7 * 2 + 6 * 2 + 4 * 3 * 4 + 2 + 2
     row = p[(p["table"] == "5.1") & (p["algorithm"] == "CTQL") & (p["metric"] == "E_t")]
     assert (row["mean"].iloc[0], row["std"].iloc[0]) == (2028, 241)
 
@@ -154,3 +154,53 @@ def test_thesis_na_cells_print_na():
         "J_avg": False,
         "J_avg_t": True,
     }
+
+
+def _car_run(root, name, algo, omega, returns, track_returns):
+    d = root / name
+    d.mkdir(parents=True)
+    cfg = {"env": {"name": "carracing"}, "algo": {"name": algo}, "omega": omega}
+    (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    pd.DataFrame(
+        [
+            {"session": s, "episode": e, "return": r, "length": 1000, "goal": 0}
+            for s, rets in enumerate(returns)
+            for e, r in enumerate(rets, start=1)
+        ]
+    ).to_csv(d / "episodes.csv", index=False)
+    means = [float(np.mean(t)) for t in track_returns]
+    pd.DataFrame(
+        {"session": range(len(means)), "k_s": None, "e_s": None, "J_greedy": means}
+    ).to_csv(d / "control.csv", index=False)
+    pd.DataFrame(
+        [
+            {"session": s, "track": i, "seed": 1_000_000 + i, "return": r, "length": 1000}
+            for s, t in enumerate(track_returns)
+            for i, r in enumerate(t)
+        ]
+    ).to_csv(d / "tracks.csv", index=False)
+
+
+def test_car_racing_tables_pool_the_evaluation_tracks(tmp_path):
+    rng = np.random.default_rng(0)
+    dqn_tracks = [rng.normal(100, 50, 30), rng.normal(110, 50, 30)]
+    ct_tracks = [rng.normal(400, 50, 30), rng.normal(390, 50, 30)]
+    _car_run(tmp_path, "dqn", "dqn", 0.05, [[1.0, 2.0], [2.0, 3.0]], dqn_tracks)
+    _car_run(tmp_path, "ct", "ctdqn", 0.05, [[5.0, 6.0], [6.0, 8.0]], ct_tracks)
+    t10 = tables.build("5.10", tmp_path).set_index(["row", "metric"])
+    per_track = t10.loc[("CT-DQN (ω = 0.05)", "J_greedy_tracks")]
+    pooled = np.concatenate(ct_tracks)
+    assert per_track["n"] == 60
+    assert per_track["mean"] == pytest.approx(pooled.mean())
+    assert per_track["std"] == pytest.approx(pooled.std(ddof=1))
+    assert per_track["p_value"] == pytest.approx(
+        st.ttest_ind(pooled, np.concatenate(dqn_tracks), equal_var=False).pvalue
+    )
+    per_session = t10.loc[("CT-DQN (ω = 0.05)", "J_greedy")]
+    assert per_session["n"] == 2
+    assert per_session["mean"] == pytest.approx(np.mean([t.mean() for t in ct_tracks]))
+    t9 = tables.build("5.9", tmp_path).set_index(["row", "metric"])
+    assert list(t9.index.get_level_values("metric").unique()) == ["J_avg"]
+    assert t9.loc[("DQN", "J_avg"), "thesis_mean"] == pytest.approx(363.7)
+    md = tables.render("5.10", tmp_path, paper=True)
+    assert "J^pi_g per track" in md and "728.0 ± 294.5" in md

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Tables 5.9-5.10 and Figure 5.12: DQN and CT-DQN (omega = 0.05) on car racing from pixels.
+#   SCALE=full (default): the thesis's S = 2, E = 500, N = 1000, snapshot after 250 episodes;
+#     well over ten CPU-hours here, 4 (row, session) jobs two at a time; every session saves a
+#     checkpoint every 25 episodes, so rerunning this script resumes where it stopped.
+#   SCALE=reduced: S = 2, E = 30, N = 1000, snapshot after 15 episodes (the thesis's ratio);
+#     about an hour on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BIN=${BIN:-.venv/bin}
+RAW=${RAW:-runs/deep}
+case ${SCALE:-full} in
+  full) $BIN/ctrl-bench run experiment=table5_9 out=$RAW/table5_9 ;;
+  reduced) $BIN/ctrl-bench run experiment=table5_9 episodes=30 algo.snapshot_episode=15 \
+             checkpoint_every=5 out=$RAW/table5_9_reduced ;;
+  *) echo "SCALE must be full or reduced" >&2; exit 2 ;;
+esac
+$BIN/python results/pack_runs.py "$RAW" results/deep/runs > /dev/null
+$BIN/python results/carracing_baselines.py --out results/carracing
+bash results/build_carracing.sh
