@@ -20,7 +20,7 @@ GROUPS = {g: cli.group_options(g) for g in cli.GROUPS}
 
 
 def test_groups_are_populated():
-    assert GROUPS["env"] == ["herding", "lunar", "pendulum"]
+    assert GROUPS["env"] == ["carracing", "herding", "lunar", "pendulum"]
     assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random", "mpql", "dqn", "ctdqn"}
     assert {"table5_1", "table5_2", "demo", "mpql"} <= set(GROUPS["experiment"])
 
@@ -31,7 +31,7 @@ COMBOS = [
     (env, algo, env)  # each env with its own tutor
     for env, algo in itertools.product(GROUPS["env"], GROUPS["algo"])
     if env == "pendulum"
-    or (env == "lunar" and algo in DEEP)  # the lander runs deep agents only
+    or (env in ("lunar", "carracing") and algo in DEEP)  # deep agents only
     or (env == "herding" and algo in HERDING)
 ]
 
@@ -59,6 +59,12 @@ def test_deep_hyperparameters_follow_the_env():
     assert pend["net_arch"] == [128, 64] and pend["learning_rate"] == 1e-3
     assert pend["epsilon"] == 0.02 and pend["snapshot_episode"] == 50
     assert _compose(["env=lunar"])["steps"] == 1000 and _compose([])["steps"] == 400
+    car = _compose(["env=carracing", "algo=ctdqn"])
+    assert car["algo"]["policy"] == "cnn" and car["algo"]["net_arch"] == [216]
+    assert car["algo"]["buffer_size"] == 5000 and car["algo"]["gamma"] == 0.9999
+    assert car["algo"]["epsilon"] == 0.1 and car["algo"]["snapshot_episode"] == 250
+    assert car["checkpoint_every"] == 25 and _compose([])["checkpoint_every"] == 0
+    assert lunar["policy"] == "mlp"
 
 
 @pytest.mark.parametrize("name", GROUPS["experiment"] + [f"row/{r}" for r in GROUPS["row"]])
@@ -135,6 +141,16 @@ BAD = [
     (["env=herding", "tutor.rho_er=-1"], "tutor.rho_er"),
     (["env=herding", "tutor.K=[0.5]"], "tutor.K"),
     (["env=herding", "env.beta_max=-1"], "env.beta_max"),
+    (["env=carracing", "algo=ql"], "algo"),
+    (["env=carracing", "algo=dqn", "env.lap_fraction=0"], "env.lap_fraction"),
+    (["env=carracing", "algo=dqn", "env.eval_tracks=0"], "env.eval_tracks"),
+    (["env=carracing", "algo=dqn", "env.eval_seed=-1"], "env.eval_seed"),
+    (["env=carracing", "algo=dqn", "env.eval_steps=0"], "env.eval_steps"),
+    (["env=carracing", "algo=dqn", "algo.policy=mlp"], "algo.policy"),
+    (["env=carracing", "algo=dqn", "tutor.l_p=-1"], "tutor.l_p"),
+    (["env=carracing", "algo=dqn", "tutor.road_grey=[200,100]"], "tutor.road_grey"),
+    (["algo=dqn", "algo.policy=rnn"], "algo.policy"),
+    (["checkpoint_every=-1"], "checkpoint_every"),
 ]
 
 
