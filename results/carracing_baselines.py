@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from ctrl_bench import io, stats
-from ctrl_bench.runner import git_commit
+from ctrl_bench.runner import git_commit, machine
 from ctrl_bench.scenarios import carracing as cr
 
 
@@ -54,6 +54,7 @@ def main() -> None:
     p = stats.welch_p(t, r)
     better = int((t.to_numpy() > r.to_numpy()).sum())
     last = sc.eval_seed + args.tracks - 1
+    m = machine()
     text = f"""# Car racing: the tutor alone against the random policy
 
 On the {args.tracks} fixed evaluation tracks (seeds {sc.eval_seed}-{last}),
@@ -69,8 +70,8 @@ Welch's t-test, tutor vs random: p = {p:.2g}; the tutor scores higher on {better
 
 - command: `{" ".join(["python", *sys.argv])}`
 - commit: {commit}
-- machine: {platform.platform()}, {platform.processor() or platform.machine()}, python
-  {platform.python_version()}
+- machine: {m["cpu"]}, {m["cpu_count"]} cores, {m["platform"]}, python
+  {platform.python_version()}; other experiments ran beside it (the time is not a benchmark)
 - finished: {dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")},
   {time.perf_counter() - t0:.0f} s
 """
