@@ -93,7 +93,7 @@ def test_real_frames_follow_the_first_straight_and_turn_into_the_first_bend():
     env = cr.make_env(200)
     obs, _ = env.reset(seed=1_000_000)
     thetas, actions = [], []
-    for _ in range(110):
+    for _ in range(130):
         theta, on_road = TUTOR.angle(TUTOR.frame(obs))
         thetas.append(theta)
         actions.append(TUTOR(obs))
@@ -104,8 +104,9 @@ def test_real_frames_follow_the_first_straight_and_turn_into_the_first_bend():
     assert all(abs(t) < 8.0 for t in thetas[20:95])
     assert sum(t == 0.0 for t in thetas[20:95]) > 60
     assert cr.GAS in actions[20:95]
-    assert actions[95:].count(cr.LEFT) >= 5 and cr.RIGHT not in actions[95:]
-    assert env.unwrapped.tile_visited_count >= 15
+    assert actions[95:].count(cr.LEFT) >= 5  # into the bend, on the road throughout
+    assert actions[95:].count(cr.LEFT) > 2 * actions[95:].count(cr.RIGHT)
+    assert env.unwrapped.tile_visited_count >= 20
 
 
 def test_fast_render_equals_stock_carracing_pixel_for_pixel():
@@ -223,3 +224,16 @@ def test_car_racing_refuses_tabular_agents(cli, tmp_path):
     proc = cli("run", "env=carracing", "algo=ql", f"out={tmp_path}")
     assert proc.returncode == 2
     assert "env=carracing runs deep agents only" in proc.stderr
+
+
+@pytest.mark.parametrize(("action", "sign"), [(cr.LEFT, +1), (cr.RIGHT, -1)])
+def test_left_and_right_turn_the_car_that_way(action, sign):
+    # Box2D angles grow counter-clockwise (to the left seen from above, as on screen)
+    env = FastCarRacing(continuous=False)
+    env.reset(seed=1)
+    for _ in range(60):
+        env.step(cr.GAS)
+    before = env.car.hull.angle
+    for _ in range(20):
+        env.step(action)
+    assert sign * (env.car.hull.angle - before) > 0.5

@@ -1,11 +1,12 @@
 """Car racing from pixels (thesis Sections 3.3.3 and 5.4.4; deep agents only).
 
-Gymnasium's ``CarRacing-v3`` with its 5 discrete actions (0 nothing, 1 steer left, 2 steer
-right, 3 gas, 4 brake). The agent sees ``(3, 94, 94)`` uint8: the last three frames, each the
-96 x 96 RGB frame turned to grey (ITU-R 601 luma) and cropped by one pixel left and right and
-two at the bottom (below the indicator bars, which stay in view). Episodes end after N steps,
-when the car leaves the playfield (gymnasium's own "too far from the track" rule, -100), or once
-95% of the track's tiles are visited.
+Gymnasium's ``CarRacing-v3`` with its 5 discrete actions (0 nothing, 1 and 2 steer, 3 gas,
+4 brake; 1 turns right and 2 left, whatever the documentation says). The agent sees
+``(3, 94, 94)`` uint8: the last three frames, each the 96 x 96 RGB frame turned to grey
+(ITU-R 601 luma) and cropped by one pixel left and right and two at the bottom (below the
+indicator bars, which stay in view). Episodes end after N steps, when the car leaves the
+playfield (gymnasium's own "too far from the track" rule, -100), or once 95% of the track's
+tiles are visited.
 
 The tutor (5.4.4) reads the newest frame of that observation: road margins by the Roberts
 operator, a look-ahead point ``l_p`` pixels in front of the car, two lines ``+/- dy`` pixels
@@ -24,7 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-NOOP, LEFT, RIGHT, GAS, BRAKE = 0, 1, 2, 3, 4
+# CarRacing-v3's discrete actions. Its documentation calls 1 "steer left" and 2 "steer right",
+# but action 1 turns the car clockwise (right) and 2 counter-clockwise (left): gymnasium issue
+# #1369, checked in the tests. LEFT and RIGHT here are the actions that turn the car that way.
+NOOP, RIGHT, LEFT, GAS, BRAKE = 0, 1, 2, 3, 4
 N_ACTIONS = 5
 FRAME = 96  # CarRacing-v3's state frame is 96 x 96 RGB
 CROP_ROWS = slice(0, 94)  # drop the two bottom rows (black, below the bars)
