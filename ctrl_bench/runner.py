@@ -692,6 +692,9 @@ def run(
     }
     if spec.design is not None:
         summary["design"] = spec.design.as_dict()
+    history = _earlier_runs(run_dir / "run.json")
+    if history:  # a resumed run keeps who trained its sessions before, and when
+        summary["history"] = history
     extra = [c for c in episodes.columns if c not in EPISODE_COLUMNS]
     io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS + extra])
     io.write_csv(run_dir / "control.csv", control[CONTROL_COLUMNS])
@@ -706,6 +709,20 @@ def run(
         io.write_csv(run_dir / "first_episode.csv", first[GREEDY_COLUMNS])
     io.write_json(run_dir / "run.json", summary)
     return summary
+
+
+HISTORY_KEYS = ("command", "git_commit", "started", "finished", "wall_seconds", "sessions_resumed")
+
+
+def _earlier_runs(path: Path) -> list[dict]:
+    """The provenance of the earlier invocations over this run directory (its run.json)."""
+    import json
+
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
+    return [*old.get("history", []), {k: old.get(k) for k in HISTORY_KEYS}]
 
 
 def git_commit() -> str | None:

@@ -118,6 +118,9 @@ def test_rerun_of_a_finished_run_reuses_it(cli, sequential):
     run = json.loads((sequential / "ql" / "run.json").read_text())
     assert run["sessions_resumed"] == [0, 1]
     assert (sequential / "ql" / "episodes.csv").read_bytes() == before
+    first = run["history"][0]  # the run that trained the sessions keeps its provenance
+    assert first["sessions_resumed"] == [] and first["git_commit"] == run["git_commit"]
+    assert first["started"] <= run["started"]
 
 
 def test_a_different_config_is_refused_unless_fresh(cli, tmp_path):
