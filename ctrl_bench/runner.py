@@ -319,6 +319,7 @@ def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, 
             rec.e = int(state["e"])
             snapshot.update(state["snapshot"])
             resumed = True
+            _log_resume(path.parent, session, rec.e)
             if progress is not None:
                 progress(session, rec.e)
 
@@ -340,6 +341,33 @@ def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, 
     if not snapshot:  # fewer episodes than the snapshot episode: the final policy
         snapshot["control"], snapshot["traj"] = evaluate(model)
     return _raw(session, rec.out, snapshot["traj"], snapshot["control"])
+
+
+RESUMES_FILE = "resumes.jsonl"  # in sessions/: one line per session continued from a checkpoint
+
+
+def _log_resume(folder: Path, session: int, episode: int) -> None:
+    """Note that ``session`` continued from its checkpoint after ``episode`` (for run.json)."""
+    import json
+
+    line = {
+        "session": session,
+        "from_episode": episode,
+        "at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "git_commit": git_commit(),
+    }
+    with open(folder / RESUMES_FILE, "a") as f:
+        f.write(json.dumps(line) + "\n")
+
+
+def _read_resumes(folder: Path) -> list[dict]:
+    import json
+
+    try:
+        text = (folder / RESUMES_FILE).read_text()
+    except OSError:
+        return []
+    return [json.loads(ln) for ln in text.splitlines() if ln.strip()]
 
 
 def _save_checkpoint(path: Path, state: dict) -> None:
@@ -558,20 +586,24 @@ class _QueueProgress:
 
 
 class Progress:
-    """Sessions and episodes done: a bar on a terminal, silent when stderr is not a TTY."""
+    """Sessions and episodes done: a bar on a terminal; when stderr is not a TTY (a log file),
+    one plain line every ``log_every`` seconds, so a short run logs nothing and a long
+    background run says how far it got.
+    """
 
-    def __init__(self, sessions: int, episodes: int, label: str, quiet: bool = False):
+    def __init__(
+        self, sessions: int, episodes: int, label: str, quiet: bool = False, log_every=300.0
+    ):
         from tqdm import tqdm
 
-        self.sessions = sessions
-        self.done = 0
+        self.sessions, self.label, self.total = sessions, label, sessions * episodes
+        self.done = self.n = 0
+        tty = sys.stderr.isatty()
         self.bar = tqdm(
-            total=sessions * episodes,
-            unit="ep",
-            desc=label,
-            disable=quiet or not sys.stderr.isatty(),
-            dynamic_ncols=True,
+            total=self.total, unit="ep", desc=label, disable=quiet or not tty, dynamic_ncols=True
         )
+        self.log_every = None if quiet or tty else log_every
+        self.t0 = self._last = time.monotonic()
         self._postfix()
 
     def _postfix(self):
@@ -579,6 +611,17 @@ class Progress:
 
     def episodes(self, session, n):
         self.bar.update(n)
+        self.n += n
+        now = time.monotonic()
+        if self.log_every is not None and now - self._last >= self.log_every:
+            self._last = now
+            elapsed = _dt.timedelta(seconds=round(now - self.t0))
+            print(
+                f"{self.label}: {self.n}/{self.total} episodes, sessions {self.done}/"
+                f"{self.sessions} done, {elapsed} elapsed",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def session_done(self):
         self.done += 1
@@ -692,6 +735,9 @@ def run(
     }
     if spec.design is not None:
         summary["design"] = spec.design.as_dict()
+    resumes = _read_resumes(run_dir / SESSIONS_DIR)
+    if resumes:  # sessions continued from a checkpoint, when and by which code
+        summary["checkpoint_resumes"] = resumes
     history = _earlier_runs(run_dir / "run.json")
     if history:  # a resumed run keeps who trained its sessions before, and when
         summary["history"] = history

@@ -170,3 +170,21 @@ def test_a_preset_sweep_combines_with_a_command_line_sweep(cli, tmp_path):
     bad = cli("run", "experiment=demo", "session=0,5", "sessions=2", f"out={tmp_path}/bad")
     assert bad.returncode == 2 and "session=5" in bad.stderr
     assert not (tmp_path / "bad").exists()
+
+
+def test_progress_logs_a_line_now_and_then_when_not_on_a_terminal(capsys):
+    from ctrl_bench.runner import Progress
+
+    quiet_for_an_hour = Progress(1, 10, "run", log_every=3600)
+    quiet_for_an_hour.episodes(0, 4)
+    quiet_for_an_hour.close()
+    assert capsys.readouterr().err == ""  # a short run writes nothing to its log
+
+    every_call = Progress(2, 10, "run", log_every=0)
+    every_call.episodes(0, 4)
+    every_call.session_done()
+    every_call.episodes(1, 3)
+    every_call.close()
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0].startswith("run: 4/20 episodes, sessions 0/2 done")
+    assert lines[1].startswith("run: 7/20 episodes, sessions 1/2 done")
