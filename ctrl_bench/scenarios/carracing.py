@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ctrl_bench.scenarios import actor
+
 # CarRacing-v3's discrete actions. Its documentation calls 1 "steer left" and 2 "steer right",
 # but action 1 turns the car clockwise (right) and 2 counter-clockwise (left): gymnasium issue
 # #1369, checked in the tests. LEFT and RIGHT here are the actions that turn the car that way.
@@ -268,12 +270,9 @@ def evaluate_track(env, model, track: int, steps: int, policy=None) -> tuple[flo
     (obs -> action) when given."""
     obs, _ = env.reset(seed=track)
     ret, n = 0.0, 0
+    act = actor(model, policy)
     while n < steps:
-        if policy is None:
-            action, _ = model.predict(obs, deterministic=True)
-        else:
-            action = policy(obs)
-        obs, r, terminated, truncated, _ = env.step(int(action))
+        obs, r, terminated, truncated, _ = env.step(act(obs))
         ret += float(r)
         n += 1
         if terminated or truncated:

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ctrl_bench.scenarios import actor
+
 # LunarLander-v3's actions. Its "left orientation engine" (1) pushes the lander towards -x and
 # its "right orientation engine" (3) towards +x (checked in the tests).
 NOOP, PUSH_LEFT, MAIN, PUSH_RIGHT = 0, 1, 2, 3
@@ -117,12 +119,9 @@ class Lunar:
         traj = np.full((steps + 1, 3), np.nan)
         traj[0, :2] = obs[0], obs[1]
         ret, k_s, k = 0.0, None, 0
+        act = actor(model, policy)
         for k in range(1, steps + 1):
-            if policy is None:
-                action, _ = model.predict(obs, deterministic=True)
-            else:
-                action = policy(obs)
-            obs, r, terminated, truncated, info = env.step(int(action))
+            obs, r, terminated, truncated, info = env.step(act(obs))
             ret += float(r)
             traj[k, :2] = obs[0], obs[1]
             if terminated or truncated:

@@ -28,6 +28,7 @@ from numba import njit
 
 from ctrl_bench import design
 from ctrl_bench.agents import tabular as tab
+from ctrl_bench.scenarios import actor
 
 # Pendulum-v1's constants (gymnasium/envs/classic_control/pendulum.py); the thesis uses its
 # defaults: a rod of l = 1 m, m = 1 kg, I = m l^2 / 3, sampling time 0.05 s.
@@ -461,9 +462,9 @@ def evaluate_deep(scenario: Pendulum, model, env, steps: int, seed: int):
     traj = np.full((steps + 1, 3), np.nan)
     traj[0, :2] = env.x
     ret = 0.0
+    act = actor(model)
     for k in range(steps):
-        action, _ = model.predict(obs, deterministic=True)
-        obs, r, terminated, truncated, _ = env.step(action)
+        obs, r, terminated, truncated, _ = env.step(act(obs))
         ret += r
         traj[k + 1, :2] = env.x
         if terminated or truncated:
