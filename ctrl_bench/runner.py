@@ -586,9 +586,9 @@ class _QueueProgress:
 
 
 class Progress:
-    """Sessions and episodes done: a bar on a terminal; when stderr is not a TTY (a log file),
-    one plain line every ``log_every`` seconds, so a short run logs nothing and a long
-    background run says how far it got.
+    """Sessions and episodes done: a bar on a terminal; without the bar (stderr is a log file,
+    or ``quiet``: parallel jobs), one plain line every ``log_every`` seconds, so a short run
+    logs nothing and a long background run says how far it got.
     """
 
     def __init__(
@@ -598,11 +598,11 @@ class Progress:
 
         self.sessions, self.label, self.total = sessions, label, sessions * episodes
         self.done = self.n = 0
-        tty = sys.stderr.isatty()
+        bar = not quiet and sys.stderr.isatty()
         self.bar = tqdm(
-            total=self.total, unit="ep", desc=label, disable=quiet or not tty, dynamic_ncols=True
+            total=self.total, unit="ep", desc=label, disable=not bar, dynamic_ncols=True
         )
-        self.log_every = None if quiet or tty else log_every
+        self.log_every = None if bar else log_every
         self.t0 = self._last = time.monotonic()
         self._postfix()
 
@@ -679,7 +679,7 @@ def run(
     so an interrupted run ends with the records an uninterrupted one would have.
 
     :param fresh: discard what the directory holds and start again
-    :param quiet: no progress bar
+    :param quiet: no progress bar (a line every five minutes instead)
     :raises RunDirError: the directory holds a run of another config (and not ``fresh``)
     """
     import yaml

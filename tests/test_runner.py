@@ -180,7 +180,7 @@ def test_progress_logs_a_line_now_and_then_when_not_on_a_terminal(capsys):
     quiet_for_an_hour.close()
     assert capsys.readouterr().err == ""  # a short run writes nothing to its log
 
-    every_call = Progress(2, 10, "run", log_every=0)
+    every_call = Progress(2, 10, "run", quiet=True, log_every=0)  # quiet: no bar, lines
     every_call.episodes(0, 4)
     every_call.session_done()
     every_call.episodes(1, 3)
