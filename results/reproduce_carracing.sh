@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Tables 5.9-5.10 and Figure 5.12: DQN and CT-DQN (omega = 0.05) on car racing from pixels.
 #   SCALE=full (default): the thesis's S = 2, E = 500, N = 1000, snapshot after 250 episodes;
-#     about 26 CPU-hours here (6-7 h a session), 4 (row, session) jobs two at a time; every session saves a
+#     about 26 CPU-hours here (6-7 h a session), 4 (row, session) jobs two at a time (session 0 of
+#     both rows first); every session saves a
 #     checkpoint every 25 episodes, so rerunning this script resumes where it stopped.
 #   SCALE=reduced: S = 2, E = 30, N = 1000, snapshot after 15 episodes (the thesis's ratio);
 #     about an hour on 2 cores.

@@ -14,6 +14,6 @@ steps: 1000
 hydra:
   mode: MULTIRUN
   sweeper:
-    params:
-      row: dqn,ctdqn_0.05
+    params:  # session first: two workers train session 0 of both rows, then session 1
       session: 0,1
+      row: dqn,ctdqn_0.05
