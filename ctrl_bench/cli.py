@@ -226,6 +226,27 @@ def cmd_plot(ns: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_progress(ns: argparse.Namespace) -> int:
+    from ctrl_bench.runner import session_progress
+
+    if not ns.runs.is_dir():
+        fail(f"--runs {ns.runs}: no such directory")
+    rows = session_progress(ns.runs, ns.block)
+    if not rows:
+        fail(f"no saved sessions under {ns.runs} (nothing has finished or checkpointed yet)")
+    for r in rows:
+        head = f"{r['run']}  session {r['session']}: "
+        if "error" in r:
+            print(head + r["error"])
+            continue
+        means = " ".join(f"{m:.1f}" for m in r["block_means"])
+        print(
+            head + f"{r['episodes']}/{r['of']} episodes, {r['state']} "
+            f"{r['saved']:%Y-%m-%d %H:%M} UTC; mean return per {r['block']}: {means}"
+        )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "run":
@@ -250,9 +271,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("figure", choices=sorted(plots.FIGURES), help="figure number")
     p.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
     p.add_argument("--output", "-o", type=Path, help="PNG file (default: fig<N>.png in --runs)")
+    g = sub.add_parser("progress", help="how far saved sessions got (finished or checkpointed)")
+    g.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
+    g.add_argument("--block", type=int, default=25, help="episodes per mean return (25)")
     ns = ap.parse_args(argv)
     if ns.command == "table":
         return cmd_table(ns)
+    if ns.command == "progress":
+        return cmd_progress(ns)
     return cmd_plot(ns)
 
 

@@ -391,6 +391,47 @@ def _load_checkpoint(path: Path, spec: RunSpec) -> dict | None:
     return state
 
 
+def session_progress(root: Path, block: int = 25) -> list[dict]:
+    """Where every saved session under ``root`` stands: finished (its ``.npz``) or part-way (its
+    checkpoint), with the episodes done and the mean return over each ``block`` of them.
+
+    For long resumable runs (car racing): it reads the files the runner writes and trains
+    nothing, so it can watch a study while the study goes on.
+    """
+    import torch
+
+    rows = []
+    for path in sorted(Path(root).rglob(f"{SESSIONS_DIR}/session_*")):
+        if path.suffix not in (".npz", ".ckpt"):
+            continue
+        row = {
+            "run": str(path.parent.parent.relative_to(root)),
+            "session": int(path.stem.split("_")[1]),
+            "state": "finished" if path.suffix == ".npz" else "checkpoint",
+            "saved": _dt.datetime.fromtimestamp(path.stat().st_mtime, _dt.timezone.utc),
+        }
+        try:
+            if path.suffix == ".npz":
+                with np.load(path) as z:
+                    out = z["out"]
+                done = len(out)
+            else:
+                state = torch.load(path, weights_only=False, map_location="cpu")
+                out, done = state["out"], int(state["e"])
+        except Exception as e:  # noqa: BLE001 - a torn file: say so and go on
+            rows.append({**row, "error": f"unreadable ({type(e).__name__})"})
+            continue
+        returns = np.asarray(out)[:done, 0]
+        row.update(
+            episodes=done,
+            of=len(out),
+            block=block,
+            block_means=[float(returns[i : i + block].mean()) for i in range(0, done, block)],
+        )
+        rows.append(row)
+    return rows
+
+
 def run_herding_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None):
     """Tabular agents on the herding env (Sections 3.4, 5.4.1), through gymnasium."""
     from ctrl_bench.scenarios import herding as hd

@@ -188,3 +188,30 @@ def test_progress_logs_a_line_now_and_then_when_not_on_a_terminal(capsys):
     lines = capsys.readouterr().err.splitlines()
     assert lines[0].startswith("run: 4/20 episodes, sessions 0/2 done")
     assert lines[1].startswith("run: 7/20 episodes, sessions 1/2 done")
+
+
+def test_progress_command_reads_checkpoints_and_finished_sessions(tmp_path, capsys):
+    import numpy as np
+    import torch
+
+    from ctrl_bench.cli import main
+
+    sessions = tmp_path / "row=dqn" / "sessions"
+    sessions.mkdir(parents=True)
+    out = np.zeros((6, 4))
+    out[:, 0] = [1, 3, 5, 7, 0, 0]  # a checkpoint after 4 of 6 episodes; the rest not run
+    torch.save({"out": out, "e": 4, "shape": out.shape}, sessions / "session_0000.ckpt")
+    done = np.full((6, 4), 2.0)
+    np.savez(sessions / "session_0001.npz", out=done, traj=np.zeros((1, 3)), control=np.zeros(3))
+    (sessions / "session_0002.ckpt").write_bytes(b"torn")
+
+    assert main(["progress", "--runs", str(tmp_path), "--block", "2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "session 0: 4/6 episodes, checkpoint" in lines[0]
+    assert lines[0].endswith("mean return per 2: 2.0 6.0")  # episodes 5-6 are not counted
+    assert "session 1: 6/6 episodes, finished" in lines[1]
+    assert lines[1].endswith("mean return per 2: 2.0 2.0 2.0")
+    assert lines[2].endswith("session 2: unreadable (UnpicklingError)")
+
+    with pytest.raises(SystemExit):
+        main(["progress", "--runs", str(tmp_path / "row=dqn" / "nothing")])
