@@ -231,6 +231,8 @@ def cmd_progress(ns: argparse.Namespace) -> int:
 
     if not ns.runs.is_dir():
         fail(f"--runs {ns.runs}: no such directory")
+    if ns.block < 1:
+        fail(f"--block {ns.block}: must be a positive number of episodes")
     rows = session_progress(ns.runs, ns.block)
     if not rows:
         fail(f"no saved sessions under {ns.runs} (nothing has finished or checkpointed yet)")
@@ -242,7 +244,7 @@ def cmd_progress(ns: argparse.Namespace) -> int:
         means = " ".join(f"{m:.1f}" for m in r["block_means"])
         print(
             head + f"{r['episodes']}/{r['of']} episodes, {r['state']} "
-            f"{r['saved']:%Y-%m-%d %H:%M} UTC; mean return per {r['block']}: {means}"
+            f"{r['saved']:%Y-%m-%d %H:%M} UTC; mean return per {ns.block}: {means}"
         )
     return 0
 

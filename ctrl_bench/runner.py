@@ -425,7 +425,6 @@ def session_progress(root: Path, block: int = 25) -> list[dict]:
         row.update(
             episodes=done,
             of=len(out),
-            block=block,
             block_means=[float(returns[i : i + block].mean()) for i in range(0, done, block)],
         )
         rows.append(row)
