@@ -393,21 +393,25 @@ def _load_checkpoint(path: Path, spec: RunSpec) -> dict | None:
 
 def session_progress(root: Path, block: int = 25) -> list[dict]:
     """Where every saved session under ``root`` stands: finished (its ``.npz``) or part-way (its
-    checkpoint), with the episodes done and the mean return over each ``block`` of them.
+    checkpoint, or a packed one of :mod:`ctrl_bench.checkpoints`), with the episodes done and
+    the mean return over each ``block`` of them.
 
     For long resumable runs (car racing): it reads the files the runner writes and trains
     nothing, so it can watch a study while the study goes on.
     """
     import torch
 
+    from ctrl_bench import checkpoints
+
     rows = []
     for path in sorted(Path(root).rglob(f"{SESSIONS_DIR}/session_*")):
-        if path.suffix not in (".npz", ".ckpt"):
+        packed = path.name.endswith(checkpoints.SUFFIX)
+        if path.suffix not in (".npz", ".ckpt") and not packed:
             continue
         row = {
             "run": str(path.parent.parent.relative_to(root)),
-            "session": int(path.stem.split("_")[1]),
-            "state": "finished" if path.suffix == ".npz" else "checkpoint",
+            "session": int(path.name.split(".")[0].split("_")[1]),
+            "state": {".npz": "finished", ".ckpt": "checkpoint"}.get(path.suffix, "packed"),
             "saved": _dt.datetime.fromtimestamp(path.stat().st_mtime, _dt.timezone.utc),
         }
         try:
@@ -415,6 +419,11 @@ def session_progress(root: Path, block: int = 25) -> list[dict]:
                 with np.load(path) as z:
                     out = z["out"]
                 done = len(out)
+            elif packed:  # a carried checkpoint: its own time, not the file's (a clone's)
+                state, saved = checkpoints.unpack_with_time(path.read_bytes())
+                out, done = state["out"], int(state["e"])
+                if saved is not None:
+                    row["saved"] = _dt.datetime.fromisoformat(saved)
             else:
                 state = torch.load(path, weights_only=False, map_location="cpu")
                 out, done = state["out"], int(state["e"])

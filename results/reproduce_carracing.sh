@@ -1,9 +1,14 @@
 #!/usr/bin/env bash
 # Tables 5.9-5.10 and Figure 5.12: DQN and CT-DQN (omega = 0.05) on car racing from pixels.
 #   SCALE=full (default): the thesis's S = 2, E = 500, N = 1000, snapshot after 250 episodes;
-#     about 26 CPU-hours here (6-7 h a session), 4 (row, session) jobs two at a time (session 0 of
-#     both rows first); every session saves a
-#     checkpoint every 25 episodes, so rerunning this script resumes where it stopped.
+#     about 40 CPU-hours here (two jobs sharing the 2 cores take about 32 min per 25 episodes
+#     each: 9-11 h a session), 4 (row, session) jobs two at a time (session 0 of both rows
+#     first); every session saves a checkpoint every 25 episodes, so rerunning this script
+#     resumes where it stopped. Sessions part-way at the end of a sitting are carried to the next
+#     as packed checkpoints committed under results/carracing/checkpoints/
+#     (results/carry_checkpoints.py): this script puts them back first; pack them again before
+#     stopping:
+#       python results/carry_checkpoints.py pack runs/deep results/carracing/checkpoints
 #   SCALE=reduced: S = 2, E = 30, N = 1000, snapshot after 15 episodes (the thesis's ratio);
 #     about an hour on 2 cores.
 set -euo pipefail
@@ -11,7 +16,10 @@ cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 RAW=${RAW:-runs/deep}
 case ${SCALE:-full} in
-  full) $BIN/ctrl-bench run experiment=table5_9 out=$RAW/table5_9 ;;
+  full) if [ -d results/carracing/checkpoints ]; then
+          $BIN/python results/carry_checkpoints.py unpack results/carracing/checkpoints "$RAW"
+        fi
+        $BIN/ctrl-bench run experiment=table5_9 out=$RAW/table5_9 ;;
   reduced) $BIN/ctrl-bench run experiment=table5_9 episodes=30 algo.snapshot_episode=15 \
              checkpoint_every=5 out=$RAW/table5_9_reduced ;;
   *) echo "SCALE must be full or reduced" >&2; exit 2 ;;

@@ -239,3 +239,84 @@ def test_left_and_right_turn_the_car_that_way(action, sign):
     for _ in range(20):
         env.step(action)
     assert sign * (env.car.hull.angle - before) > 0.5
+
+
+def _assert_same(a, b, where="state"):
+    """Equality of checkpoint states: dicts, sequences, arrays and tensors, bit for bit."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), where
+        for k in a:
+            _assert_same(a[k], b[k], f"{where}[{k!r}]")
+    elif isinstance(a, list | tuple):
+        assert type(a) is type(b) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(a, torch.Tensor):
+        assert a.dtype == b.dtype and torch.equal(a, b), where
+    elif isinstance(a, np.ndarray):
+        assert a.dtype == b.dtype, where
+        np.testing.assert_array_equal(a, b, err_msg=where)
+    else:
+        assert a == b, where
+
+
+def test_a_packed_checkpoint_carried_to_a_fresh_folder_resumes_exactly(tmp_path):
+    import os
+    from dataclasses import replace
+
+    from ctrl_bench import checkpoints
+    from ctrl_bench.runner import run_deep_session, session_progress, session_seeds
+
+    spec = _tiny_car_spec()
+    seed = session_seeds(spec.seed, 1)[0]
+    whole = run_deep_session(replace(spec, checkpoint_dir=str(tmp_path / "a")), 0, seed)
+
+    first = tmp_path / "first" / "run"  # the machine that trained episodes 1-2
+    (first / "config.yaml").parent.mkdir(parents=True)
+    (first / "config.yaml").write_text("env: carracing\n")
+    done = []
+
+    def stop_after_three(session, n):
+        done.append(n)
+        if sum(done) == 3:
+            raise _Interrupt
+
+    with pytest.raises(_Interrupt):
+        run_deep_session(replace(spec, checkpoint_dir=str(first / "sessions")), 0, seed,
+                         stop_after_three)  # fmt: skip
+    ckpt = first / "sessions" / "session_0000.ckpt"
+    (packed,) = checkpoints.pack_runs(tmp_path / "first", tmp_path / "carried")
+    assert packed == tmp_path / "carried" / "run" / "sessions" / "session_0000.ckpt.xz"
+    assert packed.stat().st_size < ckpt.stat().st_size / 3  # frames kept once, compressed
+    _assert_same(checkpoints.unpack(packed.read_bytes()), torch.load(ckpt, weights_only=False))
+    os.utime(packed, (0, 0))  # as a fresh clone would date it: progress reads the saved time
+    (row,) = session_progress(tmp_path / "carried", block=1)
+    assert (row["run"], row["state"], row["episodes"], row["of"]) == ("run", "packed", 2, 5)
+    assert row["saved"].timestamp() == pytest.approx(ckpt.stat().st_mtime, abs=1)
+
+    second = tmp_path / "second"  # a fresh machine: nothing but the carried copy
+    (back,) = checkpoints.unpack_runs(tmp_path / "carried", second)
+    assert (second / "run" / "config.yaml").read_text() == "env: carracing\n"
+    assert checkpoints.unpack_runs(tmp_path / "carried", second) == []  # already as far on
+    resumed_from = []
+    again = run_deep_session(replace(spec, checkpoint_dir=str(back.parent)), 0, seed,
+                             lambda s, n: resumed_from.append(n))  # fmt: skip
+    assert resumed_from[0] == 2
+    np.testing.assert_array_equal(again["out"], whole["out"])
+    np.testing.assert_array_equal(again["traj"], whole["traj"])
+    np.testing.assert_array_equal(again["control"], whole["control"])
+
+
+def test_pack_dedupes_frames_and_leaves_other_arrays_alone():
+    from ctrl_bench import checkpoints
+
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 256, (7, 4, 5), dtype=np.uint8)
+    obs = np.stack([frames[i : i + 3] for i in range(4)])[:, None]  # (4, 1, 3, 4, 5) stacks
+    nxt = np.stack([frames[i + 1 : i + 4] for i in range(4)])[:, None]
+    buffer = {"observations": obs, "next_observations": nxt, "rewards": rng.random((4, 1))}
+    flat = checkpoints._dedupe(buffer)
+    assert len(flat[checkpoints._FRAMES]) == 7  # frames 0..6 each once, of 24 slots
+    _assert_same(checkpoints._redupe(flat), buffer)
+    state = {"training": {"buffer": buffer, "rng": (1, 2)}, "e": 3}
+    _assert_same(checkpoints.unpack(checkpoints.pack(state)), state)
