@@ -355,6 +355,7 @@ def _log_resume(folder: Path, session: int, episode: int) -> None:
         "from_episode": episode,
         "at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "git_commit": git_commit(),
+        "cpu": machine()["cpu"],  # a checkpoint carried to another kind of CPU may round apart
     }
     with open(folder / RESUMES_FILE, "a") as f:
         f.write(json.dumps(line) + "\n")

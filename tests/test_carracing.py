@@ -180,7 +180,7 @@ class _Interrupt(Exception):
 def test_an_interrupted_and_resumed_session_equals_an_uninterrupted_one(tmp_path):
     from dataclasses import replace
 
-    from ctrl_bench.runner import _read_resumes, run_deep_session, session_seeds
+    from ctrl_bench.runner import _read_resumes, machine, run_deep_session, session_seeds
 
     spec = _tiny_car_spec()
     seed = session_seeds(spec.seed, 1)[0]
@@ -202,6 +202,7 @@ def test_an_interrupted_and_resumed_session_equals_an_uninterrupted_one(tmp_path
     assert resumed_from[0] == 2  # continued from the episode-2 checkpoint, not from scratch
     (note,) = _read_resumes(tmp_path / "b")  # the resume is on record for run.json
     assert (note["session"], note["from_episode"]) == (0, 2)
+    assert note["cpu"] == machine()["cpu"]  # where it went on: kernels may round per CPU
     np.testing.assert_array_equal(again["out"], whole["out"])
     np.testing.assert_array_equal(again["traj"], whole["traj"])
     np.testing.assert_array_equal(again["control"], whole["control"])
