@@ -98,74 +98,96 @@ def unpack_with_time(data: bytes) -> tuple[dict, str | None]:
     return state, saved
 
 
-# files of a run folder that a part-way session needs to resume (besides its checkpoint)
+# what a run folder needs to go on, besides its checkpoints: its config, the sessions already
+# finished (so that they are not trained again) and the resume log
 RUN_FILES = ("config.yaml",)
 SESSION_FILES = ("resumes.jsonl",)
 
 
-def pack_runs(src: Path, dest: Path) -> list[Path]:
-    """Copy every part-way session under ``src`` to ``dest`` as a packed checkpoint.
+def _runs(root: Path) -> list[Path]:
+    """Run folders under ``root`` with a saved session (finished, checkpointed or packed)."""
+    found = {p.parent.parent for p in root.rglob("sessions/session_*") if _is_session(p)}
+    return sorted(found)
 
-    A run folder with ``sessions/session_NNNN.ckpt`` goes to the same relative path under
-    ``dest`` with its ``config.yaml``, finished sessions (``.npz``) and resume log; each
-    checkpoint becomes ``session_NNNN.ckpt.xz``, replacing an older copy. A packed checkpoint
-    of a session that has since finished under ``src`` is removed. Returns the files written.
+
+def _is_session(path: Path) -> bool:
+    return path.name.endswith((".npz", ".ckpt", SUFFIX)) and not path.name.startswith(".")
+
+
+def _carry(run: Path, out: Path, overwrite: bool) -> list[Path]:
+    """Copy a run folder's config, finished sessions and resume log to ``out``."""
+    files = [run / n for n in RUN_FILES]
+    files += [*sorted((run / "sessions").glob("session_*.npz"))]
+    files += [run / "sessions" / n for n in SESSION_FILES]
+    copied = []
+    for f in files:
+        target = out / f.relative_to(run)
+        if f.exists() and (overwrite or not target.exists()):
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(f, target)
+            copied.append(target)
+    return copied
+
+
+def pack_runs(src: Path, dest: Path) -> list[Path]:
+    """Copy every saved session under ``src`` to ``dest``, part-way ones packed.
+
+    Each run folder with a saved session goes to the same relative path under ``dest``, with
+    its ``config.yaml``, finished sessions (``.npz``, small) and resume log; each checkpoint
+    becomes ``session_NNNN.ckpt.xz``, replacing an older copy, and the packed checkpoint of a
+    session that has finished since is removed. Returns the checkpoints written.
     """
     import torch
 
     src, dest = Path(src), Path(dest)
-    for old in dest.rglob("sessions/session_*" + SUFFIX):
-        done = src / old.relative_to(dest).parent / (old.name[: -len(SUFFIX)] + ".npz")
-        if done.exists():
-            old.unlink()
     written = []
-    for ckpt in sorted(src.rglob("sessions/session_*.ckpt")):
-        run, out = ckpt.parent.parent, dest / ckpt.parent.parent.relative_to(src)
-        state = torch.load(ckpt, weights_only=False)
-        saved = _dt.datetime.fromtimestamp(ckpt.stat().st_mtime, _dt.timezone.utc)
-        data = pack(state, saved.isoformat(timespec="seconds"))
-        target = out / "sessions" / (ckpt.stem + SUFFIX)
-        io.atomic_write(target, lambda tmp, d=data: tmp.write_bytes(d))
-        written.append(target)
-        for name in RUN_FILES:
-            _copy(run / name, out / name)
-        for f in _session_files(run):
-            _copy(f, out / "sessions" / f.name)
+    for run in _runs(src):
+        out = dest / run.relative_to(src)
+        _carry(run, out, overwrite=True)
+        for ckpt in sorted((run / "sessions").glob("session_*.ckpt")):
+            try:  # the time first: a checkpoint replaced meanwhile then looks older, not newer
+                saved = _dt.datetime.fromtimestamp(ckpt.stat().st_mtime, _dt.timezone.utc)
+                state = torch.load(ckpt, weights_only=False)
+            except FileNotFoundError:  # the session finished meanwhile: its .npz next time
+                continue
+            data = pack(state, saved.isoformat(timespec="seconds"))
+            target = out / "sessions" / (ckpt.stem + SUFFIX)
+            io.atomic_write(target, lambda tmp, d=data: tmp.write_bytes(d))
+            written.append(target)
+        for old in (out / "sessions").glob("session_*" + SUFFIX):
+            if (out / "sessions" / (old.name[: -len(SUFFIX)] + ".npz")).exists():
+                old.unlink()  # finished: its result is carried instead
     return written
 
 
 def unpack_runs(src: Path, dest: Path) -> list[Path]:
-    """Put the packed checkpoints under ``src`` back into the runs folder ``dest``.
+    """Put what :func:`pack_runs` carried under ``src`` back into the runs folder ``dest``.
 
-    A checkpoint goes back only where ``dest`` holds neither that session's result (``.npz``)
-    nor a checkpoint at least as far on, so a newer local state is never overwritten. Returns the
-    checkpoints written.
+    Config, finished sessions and resume log are copied where ``dest`` lacks them. A packed
+    checkpoint goes back only where ``dest`` holds neither that session's result (``.npz``) nor
+    a checkpoint at least as far on, so newer local work is never overwritten; it keeps the
+    time it was saved. Returns the checkpoints written.
     """
+    import os
+
     src, dest = Path(src), Path(dest)
     written = []
-    for packed in sorted(src.rglob("sessions/session_*" + SUFFIX)):
-        run, out = packed.parent.parent, dest / packed.parent.parent.relative_to(src)
-        name = packed.name[: -len(SUFFIX)]
-        target = out / "sessions" / (name + ".ckpt")
-        if target.with_suffix(".npz").exists():
-            continue
-        state = unpack(packed.read_bytes())
-        if _episodes(target) >= int(state["e"]):
-            continue
-        io.atomic_write(target, lambda tmp, s=state: _torch_save(s, tmp))
-        written.append(target)
-        for name in RUN_FILES:
-            if not (out / name).exists():
-                _copy(run / name, out / name)
-        for f in _session_files(run):
-            if not (out / "sessions" / f.name).exists():
-                _copy(f, out / "sessions" / f.name)
+    for run in _runs(src):
+        out = dest / run.relative_to(src)
+        _carry(run, out, overwrite=False)
+        for packed in sorted((run / "sessions").glob("session_*" + SUFFIX)):
+            target = out / "sessions" / (packed.name[: -len(SUFFIX)] + ".ckpt")
+            if target.with_suffix(".npz").exists():
+                continue
+            state, saved = unpack_with_time(packed.read_bytes())
+            if _episodes(target) >= int(state["e"]):
+                continue
+            io.atomic_write(target, lambda tmp, s=state: _torch_save(s, tmp))
+            if saved is not None:
+                t = _dt.datetime.fromisoformat(saved).timestamp()
+                os.utime(target, (t, t))
+            written.append(target)
     return written
-
-
-def _session_files(run: Path) -> list[Path]:
-    folder = run / "sessions"
-    return [*sorted(folder.glob("session_*.npz")), *(folder / n for n in SESSION_FILES)]
 
 
 def _episodes(ckpt: Path) -> int:
@@ -184,9 +206,3 @@ def _torch_save(state: dict, path: Path) -> None:
     import torch
 
     torch.save(state, path)
-
-
-def _copy(src: Path, dest: Path) -> None:
-    if src.exists():
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(src, dest)

@@ -8,7 +8,8 @@
 #     as packed checkpoints committed under results/carracing/checkpoints/
 #     (results/carry_checkpoints.py): this script puts them back first; pack them again before
 #     stopping:
-#       python results/carry_checkpoints.py pack runs/deep results/carracing/checkpoints
+#       python results/carry_checkpoints.py pack runs/deep/table5_9 \
+#         results/carracing/checkpoints/table5_9
 #   SCALE=reduced: S = 2, E = 30, N = 1000, snapshot after 15 episodes (the thesis's ratio);
 #     about an hour on 2 cores.
 set -euo pipefail
@@ -17,7 +18,8 @@ BIN=${BIN:-.venv/bin}
 RAW=${RAW:-runs/deep}
 case ${SCALE:-full} in
   full) if [ -d results/carracing/checkpoints ]; then
-          $BIN/python results/carry_checkpoints.py unpack results/carracing/checkpoints "$RAW"
+          $BIN/python results/carry_checkpoints.py unpack results/carracing/checkpoints/table5_9 \
+            "$RAW/table5_9"
         fi
         $BIN/ctrl-bench run experiment=table5_9 out=$RAW/table5_9 ;;
   reduced) $BIN/ctrl-bench run experiment=table5_9 episodes=30 algo.snapshot_episode=15 \

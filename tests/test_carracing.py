@@ -321,3 +321,48 @@ def test_pack_dedupes_frames_and_leaves_other_arrays_alone():
     _assert_same(checkpoints._redupe(flat), buffer)
     state = {"training": {"buffer": buffer, "rng": (1, 2)}, "e": 3}
     _assert_same(checkpoints.unpack(checkpoints.pack(state)), state)
+
+
+def _fake_state(e, frames=4):
+    rng = np.random.default_rng(e)
+    obs = rng.integers(0, 256, (frames, 1, 3, 6, 6), dtype=np.uint8)
+    buffer = {"observations": obs, "next_observations": obs.copy(), "rewards": np.zeros((4, 1))}
+    return {"training": {"buffer": buffer}, "out": np.zeros((10, 3)), "e": e}
+
+
+def test_carrying_keeps_finished_sessions_and_never_overwrites_newer_local_work(tmp_path):
+    import io
+    import lzma
+    import os
+
+    from ctrl_bench import checkpoints
+
+    src, carried, back = tmp_path / "runs", tmp_path / "carried", tmp_path / "back"
+    run = src / "t" / "row=a"
+    (run / "sessions").mkdir(parents=True)
+    (run / "config.yaml").write_text("a: 1\n")
+    torch.save(_fake_state(2), run / "sessions" / "session_0000.ckpt")
+    os.utime(run / "sessions" / "session_0000.ckpt", (1e9, 1e9))
+    np.savez(run / "sessions" / "session_0001.npz", out=np.ones(3))  # finished before
+    (written,) = checkpoints.pack_runs(src, carried)
+    raw = torch.load(io.BytesIO(lzma.decompress(written.read_bytes())), weights_only=False)
+    assert checkpoints._FRAMES in raw["training"]["buffer"]  # frames were deduplicated
+    assert (carried / "t" / "row=a" / "sessions" / "session_0001.npz").exists()
+
+    (ckpt,) = checkpoints.unpack_runs(carried, back)
+    assert ckpt.stat().st_mtime == 1e9  # keeps the time it was saved, not the unpacking's
+    assert (back / "t" / "row=a" / "config.yaml").read_text() == "a: 1\n"
+    assert (back / "t" / "row=a" / "sessions" / "session_0001.npz").exists()
+    torch.save(_fake_state(5), ckpt)  # the next sitting went further locally
+    assert checkpoints.unpack_runs(carried, back) == []
+    assert torch.load(ckpt, weights_only=False)["e"] == 5
+
+    # session 0 finishes: its result travels, its packed checkpoint goes
+    (run / "sessions" / "session_0000.ckpt").unlink()
+    np.savez(run / "sessions" / "session_0000.npz", out=np.ones(3))
+    assert checkpoints.pack_runs(src, carried) == []
+    left = sorted(p.name for p in (carried / "t" / "row=a" / "sessions").iterdir())
+    assert left == ["session_0000.npz", "session_0001.npz"]
+    fresh = tmp_path / "fresh"
+    assert checkpoints.unpack_runs(carried, fresh) == []
+    assert (fresh / "t" / "row=a" / "sessions" / "session_0000.npz").exists()
