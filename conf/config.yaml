@@ -33,5 +33,6 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [out, experiment, sessions, episodes, steps, seed, engine, jobs, fresh]
+        exclude_keys: [out, experiment, sessions, episodes, steps, seed, engine, jobs, fresh,
+          checkpoint_every]  # keys that leave results alone name no folder, so a resume finds its run
   output_subdir: .hydra
