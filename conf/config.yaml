@@ -34,5 +34,5 @@ hydra:
     config:
       override_dirname:
         exclude_keys: [out, experiment, sessions, episodes, steps, seed, engine, jobs, fresh,
-          checkpoint_every]  # keys that leave results alone name no folder, so a resume finds its run
+          checkpoint_every]  # rerunning with another checkpoint_every resumes the same folder
   output_subdir: .hydra

@@ -73,10 +73,11 @@ def test_fast_and_gym_engines_give_the_same_records(algo, tmp_path):
 
 def test_multirun_writes_one_run_per_combination(cli, tmp_path):
     proc = cli(
-        "run", "-m", "algo=ql,ctql", "sessions=2", "episodes=5", f"out={tmp_path}", check=True
-    )
+        "run", "-m", "algo=ql,ctql", "sessions=2", "episodes=5", "checkpoint_every=0",
+        f"out={tmp_path}", check=True
+    )  # fmt: skip
     dirs = sorted(p.name for p in tmp_path.iterdir() if p.is_dir())
-    assert dirs == ["algo=ctql", "algo=ql"]
+    assert dirs == ["algo=ctql", "algo=ql"]  # checkpoint_every names no folder: a rerun resumes
     for d in dirs:
         assert len(pd.read_csv(tmp_path / d / "episodes.csv")) == 10
     assert "algo=ql" in proc.stdout
