@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Tables 5.9-5.10 and Figure 5.12: DQN and CT-DQN (omega = 0.05) on car racing from pixels.
 #   SCALE=full (default): the thesis's S = 2, E = 500, N = 1000, snapshot after 250 episodes;
-#     about 40 CPU-hours here (two jobs sharing the 2 cores take about 32 min per 25 episodes
-#     each: 9-11 h a session), 4 (row, session) jobs two at a time (session 0 of both rows
+#     about 50 CPU-hours here (two jobs sharing the 2 cores took 32-40 min per 25 episodes
+#     each: 11.8-13.4 h a session), 4 (row, session) jobs two at a time (session 0 of both rows
 #     first); every session saves a checkpoint every 25 episodes, so rerunning this script
 #     resumes where it stopped. Sessions part-way at the end of a sitting are carried to the next
 #     as packed checkpoints committed under results/carracing/checkpoints/
