@@ -11,6 +11,12 @@ session resumed from it continues exactly as it would have from the ``.ckpt``.
 ``pack_runs`` / ``unpack_runs`` do this for every part-way session under a runs folder, with
 the run's ``config.yaml`` and resume log, so that the copy can be committed and a later sitting
 can put it back and rerun the same command.
+
+Every checkpoint is read by :func:`load_state` / :func:`unpack_with_time`: ``torch.load`` with
+``weights_only=True`` and nothing allowed beyond tensors, plain Python values and the numpy
+arrays the states hold (:data:`ALLOWED_NUMPY`), so a file with a planted pickle payload raises
+:class:`CheckpointError` instead of running it. Carrying copies regular files only: a symlink
+under a runs folder is skipped, never followed.
 """
 
 from __future__ import annotations
@@ -18,8 +24,11 @@ from __future__ import annotations
 import datetime as _dt
 import io as _io
 import lzma
+import pickle
+import re
 import shutil
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -28,6 +37,108 @@ from ctrl_bench import io
 SUFFIX = ".ckpt.xz"
 _FRAMES = "__frames__"  # marks a deduplicated array inside a packed state
 _SAVED = "__saved__"  # when the packed checkpoint was written, ISO 8601 UTC
+_ADVICE = "delete it to start that session over"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be loaded safely: torn, not a checkpoint, or one whose pickle
+    would run code. ``str()`` is one line naming the file, why, and what to do."""
+
+    def __init__(self, path: str | Path, why: str):
+        self.path, self.why = str(path), " ".join(str(why).split())
+        super().__init__(f"{self.path}: {self.why}; {_ADVICE}")
+
+
+# numpy dtypes of the arrays a checkpoint holds: the replay buffer (float32 observations and
+# flags, int64 actions; uint8 frames for car racing), records and trajectories (float64), the
+# MT19937 key of numpy's global RNG (uint32), a packed buffer's frame index (int32)
+_DTYPES = ("float32", "float64", "int32", "int64", "uint8", "uint32")
+
+
+def _allowed_numpy() -> list:
+    """What ``torch.load(weights_only=True)`` must be allowed to rebuild numpy arrays, numpy
+    scalars and their dtypes: the rebuilding functions (under numpy 2's ``numpy._core`` name
+    and numpy 1's ``numpy.core``, for files written under either), ``ndarray``, ``dtype`` and
+    the dtype classes of :data:`_DTYPES`. Nothing here runs code of the file's choosing."""
+    try:
+        from numpy._core import multiarray
+    except ImportError:  # numpy 1.x
+        from numpy.core import multiarray
+    allowed: list = [np.ndarray, np.dtype, *(type(np.dtype(t)) for t in _DTYPES)]
+    for name in ("_reconstruct", "scalar"):
+        func = getattr(multiarray, name)
+        allowed += [(func, f"numpy.{core}.multiarray.{name}") for core in ("_core", "core")]
+    return allowed
+
+
+ALLOWED_NUMPY = tuple(_allowed_numpy())  # the whole allow-list, beyond torch's own weights-only set
+
+
+def _why(e: BaseException) -> str:
+    """One line on why torch could not load a file."""
+    text = str(e)
+    if isinstance(e, pickle.UnpicklingError) and text.startswith("Weights only load failed"):
+        found = (
+            re.search(r"GLOBAL (\S+)", text)
+            or re.search(r"but got <class '([^']+)'>", text)
+            or re.search(r"reduce for callable (\S+)", text)
+        )
+        what = f"it needs {found.group(1)}" if found else "it holds more than weights"
+        return f"not a ctrl-bench checkpoint that loads without running code ({what})"
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    first = lines[0].split(". ")[0] if lines else ""
+    return f"torn or not a checkpoint ({type(e).__name__}: {first})".replace(": )", ")")
+
+
+def _torch_load(f: IO[bytes], name: str | Path) -> dict:
+    """``torch.load`` with weights only and :data:`ALLOWED_NUMPY`; a state dict with the keys
+    this module reads (``training``, ``e``), or :class:`CheckpointError`."""
+    import torch
+
+    try:
+        with torch.serialization.safe_globals(list(ALLOWED_NUMPY)):
+            state = torch.load(f, weights_only=True, map_location="cpu")
+    except Exception as e:  # noqa: BLE001 - refused, torn or foreign: whatever torch raises
+        raise CheckpointError(name, _why(e)) from None
+    for key in ("training", "e"):
+        if not isinstance(state, dict) or key not in state:
+            raise CheckpointError(name, f"not a ctrl-bench checkpoint (no {key!r})")
+    if not isinstance(state["training"], dict) or not isinstance(state["e"], int | np.integer):
+        raise CheckpointError(name, "not a ctrl-bench checkpoint (its 'training' or 'e')")
+    return state
+
+
+def _open(path: str | Path) -> IO[bytes]:
+    try:
+        return open(path, "rb")  # noqa: SIM115 - the caller closes it
+    except FileNotFoundError:
+        raise
+    except OSError as e:
+        raise CheckpointError(path, f"cannot read it ({e.strerror or type(e).__name__})") from None
+
+
+def save_state(path: str | Path, state: dict) -> Path:
+    """Write a session checkpoint (``torch.save``), atomically: ``path`` is always absent, its
+    previous version, or complete. Returns ``path``."""
+    import torch
+
+    return io.atomic_write(path, lambda tmp: torch.save(state, tmp))
+
+
+def load_state(path: str | Path) -> dict:
+    """A session checkpoint written by :func:`save_state`, loaded without running any of its
+    code (tensors on the CPU).
+
+    :raises FileNotFoundError: there is no such file
+    :raises CheckpointError: it is torn, not a checkpoint, or would run code
+    """
+    with _open(path) as f:
+        return _torch_load(f, path)
+
+
+def load_state_bytes(data: bytes, name: str | Path) -> dict:
+    """:func:`load_state` of a checkpoint's bytes; ``name`` (its file) goes in the error."""
+    return _torch_load(_io.BytesIO(data), name)
 
 
 def _dedupe(buffer: dict) -> dict:
@@ -82,20 +193,54 @@ def pack(state: dict, saved: str | None = None) -> bytes:
     return lzma.compress(raw.getvalue(), preset=6)
 
 
-def unpack(data: bytes) -> dict:
-    """Inverse of :func:`pack`: the state as it was."""
-    return unpack_with_time(data)[0]
+def unpack(data: bytes, name: str | Path = "packed checkpoint") -> dict:
+    """Inverse of :func:`pack`: the state as it was.
+
+    :raises CheckpointError: as :func:`unpack_with_time`
+    """
+    return unpack_with_time(data, name)[0]
 
 
-def unpack_with_time(data: bytes) -> tuple[dict, str | None]:
-    """The state and when its checkpoint was written (``saved`` of :func:`pack`)."""
-    import torch
+def unpack_with_time(
+    data: bytes, name: str | Path = "packed checkpoint"
+) -> tuple[dict, str | None]:
+    """The state and when its checkpoint was written (``saved`` of :func:`pack`), loaded as
+    :func:`load_state` loads, without running any of its code.
 
-    state = torch.load(_io.BytesIO(lzma.decompress(data)), weights_only=False)
+    :param name: the packed file, for the error message
+    :raises CheckpointError: not a complete ``.ckpt.xz`` of a checkpoint, or one that would
+        run code
+    """
+    try:
+        raw = lzma.decompress(data)
+    except lzma.LZMAError as e:
+        raise CheckpointError(name, f"torn or not a packed checkpoint (LZMAError: {e})") from None
+    state = load_state_bytes(raw, name)
     saved = state.pop(_SAVED, None)
-    state["training"] = dict(state["training"])
-    state["training"]["buffer"] = _redupe(state["training"]["buffer"])
+    try:
+        state["training"] = dict(state["training"])
+        state["training"]["buffer"] = _redupe(state["training"]["buffer"])
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
+        why = f"not a packed checkpoint (its replay buffer: {type(e).__name__}: {e})"
+        raise CheckpointError(name, why) from None
+    if saved is not None and not isinstance(saved, str):
+        raise CheckpointError(name, "not a packed checkpoint (its saving time is no text)")
     return state, saved
+
+
+def load_packed(path: str | Path) -> tuple[dict, str | None]:
+    """:func:`unpack_with_time` of the file ``path`` (``session_NNNN.ckpt.xz``).
+
+    :raises FileNotFoundError: there is no such file
+    :raises CheckpointError: as :func:`unpack_with_time`, or the file cannot be read
+    """
+    with _open(path) as f:
+        try:
+            data = f.read()
+        except OSError as e:
+            why = f"cannot read it ({e.strerror or type(e).__name__})"
+            raise CheckpointError(path, why) from None
+    return unpack_with_time(data, path)
 
 
 # what a run folder needs to go on, besides its checkpoints: its config, the sessions already
@@ -106,7 +251,11 @@ SESSION_FILES = ("resumes.jsonl",)
 
 def _runs(root: Path) -> list[Path]:
     """Run folders under ``root`` with a saved session (finished, checkpointed or packed)."""
-    found = {p.parent.parent for p in root.rglob("sessions/session_*") if _is_session(p)}
+    found = {
+        p.parent.parent
+        for p in root.rglob("sessions/session_*")
+        if _is_session(p) and _regular(p, root)
+    }
     return sorted(found)
 
 
@@ -114,17 +263,40 @@ def _is_session(path: Path) -> bool:
     return path.name.endswith((".npz", ".ckpt", SUFFIX)) and not path.name.startswith(".")
 
 
+def _regular(path: Path, root: Path) -> bool:
+    """Whether ``path`` is a regular file inside ``root``: not a symlink (nor reached through
+    one that leads outside), a folder, a device or a pipe. Only these are carried."""
+    try:
+        return (
+            not path.is_symlink()
+            and path.is_file()
+            and path.resolve().is_relative_to(root.resolve())
+        )
+    except OSError:
+        return False
+
+
+def _sessions(run: Path, pattern: str) -> list[Path]:
+    """The regular files of ``run/sessions`` that match ``pattern``, sorted."""
+    return sorted(p for p in (run / "sessions").glob(pattern) if _regular(p, run))
+
+
+def _copy(src: Path, target: Path) -> None:
+    """Copy ``src`` to ``target`` with its times, never writing through a symlink there."""
+    io.atomic_write(target, lambda tmp: shutil.copy2(src, tmp))
+
+
 def _carry(run: Path, out: Path, overwrite: bool) -> list[Path]:
-    """Copy a run folder's config, finished sessions and resume log to ``out``."""
+    """Copy a run folder's config, finished sessions and resume log to ``out`` (regular files
+    only: a symlink is skipped)."""
     files = [run / n for n in RUN_FILES]
-    files += [*sorted((run / "sessions").glob("session_*.npz"))]
+    files += _sessions(run, "session_*.npz")
     files += [run / "sessions" / n for n in SESSION_FILES]
     copied = []
     for f in files:
         target = out / f.relative_to(run)
-        if f.exists() and (overwrite or not target.exists()):
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(f, target)
+        if _regular(f, run) and (overwrite or not (target.exists() or target.is_symlink())):
+            _copy(f, target)
             copied.append(target)
     return copied
 
@@ -135,19 +307,21 @@ def pack_runs(src: Path, dest: Path) -> list[Path]:
     Each run folder with a saved session goes to the same relative path under ``dest``, with
     its ``config.yaml``, finished sessions (``.npz``, small) and resume log; each checkpoint
     becomes ``session_NNNN.ckpt.xz``, replacing an older copy, and the packed checkpoint of a
-    session that has finished since is removed. Returns the checkpoints written.
-    """
-    import torch
+    session that has finished since is removed. Symlinks are skipped. Returns the checkpoints
+    written.
 
+    :raises CheckpointError: a checkpoint under ``src`` is torn or would run code (nothing of
+        it runs; what was written before stays)
+    """
     src, dest = Path(src), Path(dest)
     written = []
     for run in _runs(src):
         out = dest / run.relative_to(src)
         _carry(run, out, overwrite=True)
-        for ckpt in sorted((run / "sessions").glob("session_*.ckpt")):
+        for ckpt in _sessions(run, "session_*.ckpt"):
             try:  # the time first: a checkpoint replaced meanwhile then looks older, not newer
                 saved = _dt.datetime.fromtimestamp(ckpt.stat().st_mtime, _dt.timezone.utc)
-                state = torch.load(ckpt, weights_only=False)
+                state = load_state(ckpt)
             except FileNotFoundError:  # the session finished meanwhile: its .npz next time
                 continue
             data = pack(state, saved.isoformat(timespec="seconds"))
@@ -166,7 +340,9 @@ def unpack_runs(src: Path, dest: Path) -> list[Path]:
     Config, finished sessions and resume log are copied where ``dest`` lacks them. A packed
     checkpoint goes back only where ``dest`` holds neither that session's result (``.npz``) nor
     a checkpoint at least as far on, so newer local work is never overwritten; it keeps the
-    time it was saved. Returns the checkpoints written.
+    time it was saved. Symlinks under ``src`` are skipped. Returns the checkpoints written.
+
+    :raises CheckpointError: a packed checkpoint under ``src`` is torn or would run code
     """
     import os
 
@@ -175,14 +351,14 @@ def unpack_runs(src: Path, dest: Path) -> list[Path]:
     for run in _runs(src):
         out = dest / run.relative_to(src)
         _carry(run, out, overwrite=False)
-        for packed in sorted((run / "sessions").glob("session_*" + SUFFIX)):
+        for packed in _sessions(run, "session_*" + SUFFIX):
             target = out / "sessions" / (packed.name[: -len(SUFFIX)] + ".ckpt")
             if target.with_suffix(".npz").exists():
                 continue
-            state, saved = unpack_with_time(packed.read_bytes())
+            state, saved = load_packed(packed)
             if _episodes(target) >= int(state["e"]):
                 continue
-            io.atomic_write(target, lambda tmp, s=state: _torch_save(s, tmp))
+            save_state(target, state)
             if saved is not None:
                 t = _dt.datetime.fromisoformat(saved).timestamp()
                 os.utime(target, (t, t))
@@ -191,18 +367,8 @@ def unpack_runs(src: Path, dest: Path) -> list[Path]:
 
 
 def _episodes(ckpt: Path) -> int:
-    """Episodes done in a local checkpoint; -1 when absent or unreadable."""
-    import torch
-
-    if not ckpt.exists():
-        return -1
+    """Episodes done in a local checkpoint; -1 when absent, torn or unsafe (it is replaced)."""
     try:
-        return int(torch.load(ckpt, weights_only=False)["e"])
-    except Exception:  # noqa: BLE001 - a torn file counts as none
+        return int(load_state(ckpt)["e"])
+    except (FileNotFoundError, CheckpointError, TypeError, ValueError):
         return -1
-
-
-def _torch_save(state: dict, path: Path) -> None:
-    import torch
-
-    torch.save(state, path)

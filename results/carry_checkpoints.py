@@ -9,9 +9,12 @@ replay-buffer frame once, LZMA; tens of MB), with the run's config.yaml and resu
 checkpoints of sessions that have since finished under RUNS are removed.
 unpack: the reverse, never over a local checkpoint that is as far on or a finished session.
 Rerunning the study's command then resumes from the unpacked checkpoints, bit for bit.
+Checkpoints are read without running any code they may carry, and symlinks are skipped; a
+checkpoint that is torn or would run code stops the carrying with one line and exit status 2.
 """
 
 import argparse
+import sys
 from pathlib import Path
 
 from ctrl_bench import checkpoints
@@ -26,7 +29,11 @@ def main() -> None:
     if not args.src.is_dir():
         ap.error(f"{args.src} is not a folder")
     move = checkpoints.pack_runs if args.action == "pack" else checkpoints.unpack_runs
-    written = move(args.src, args.dest)
+    try:
+        written = move(args.src, args.dest)
+    except (checkpoints.CheckpointError, OSError) as e:  # OSError: e.g. the disk is full
+        print(f"carry_checkpoints: error: {e}", file=sys.stderr)
+        sys.exit(2)
     for path in written:
         print(f"{path}  {path.stat().st_size / 2**20:.1f} MB")
     if not written:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ctrl_bench.scenarios import actor
+from ctrl_bench.scenarios import ReplayableReset, actor
 
 # CarRacing-v3's discrete actions. Its documentation calls 1 "steer left" and 2 "steer right",
 # but action 1 turns the car clockwise (right) and 2 counter-clockwise (left): gymnasium issue
@@ -192,20 +192,15 @@ def make_env(steps: int, lap_fraction: float = 0.95):
 
     from ctrl_bench.scenarios.carracing_render import FastCarRacing
 
-    class _Env(gym.Wrapper):
+    class _Env(ReplayableReset, gym.Wrapper):  # rng_state: the track generator's state
         def __init__(self):
             base = FastCarRacing(continuous=False)
             super().__init__(gym.wrappers.TimeLimit(base, max_episode_steps=steps))
             self.observation_space = gym.spaces.Box(0, 255, (STACK, SIDE, SIDE), np.uint8)
             self._stack = np.zeros((STACK, SIDE, SIDE), np.uint8)
-            self.rng_state = None  # the track generator's state before the last reset
 
-        def reset(self, **kwargs):
-            if kwargs.get("seed") is None:
-                self.rng_state = self.env.unwrapped.np_random.bit_generator.state
-            frame, info = self.env.reset(**kwargs)
-            if kwargs.get("seed") is not None:
-                self.rng_state = None
+        def reset(self, *, seed=None, options=None):
+            frame, info = super().reset(seed=seed, options=options)  # notes the track's rng
             self._stack[:] = to_gray(frame)
             return self._stack.copy(), info
 
@@ -219,10 +214,6 @@ def make_env(steps: int, lap_fraction: float = 0.95):
             if terminated or truncated:
                 info["goal"] = False  # no goal condition in this scenario (3.3.3)
             return self._stack.copy(), r, terminated, truncated, info
-
-        def restore_rng(self, state: dict) -> None:
-            """Set the track generator to ``state`` (a checkpoint's), for the next reset."""
-            self.env.unwrapped.np_random.bit_generator.state = state
 
     return _Env()
 

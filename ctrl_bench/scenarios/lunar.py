@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ctrl_bench.scenarios import actor
+from ctrl_bench.scenarios import ReplayableReset, actor
 
 # LunarLander-v3's actions. Its "left orientation engine" (1) pushes the lander towards -x and
 # its "right orientation engine" (3) towards +x (checked in the tests).
@@ -86,13 +86,15 @@ class Lunar:
 
         goal_return = self.goal_return
 
-        class _Env(gym.Wrapper):
+        # rng_state: the ground and the initial push come from the env's np_random alone (each
+        # reset builds a new Box2D world), so a checkpoint at an episode start replays its reset
+        class _Env(ReplayableReset, gym.Wrapper):
             def __init__(self):
                 super().__init__(gym.make("LunarLander-v3", max_episode_steps=steps))
 
-            def reset(self, **kwargs):
+            def reset(self, *, seed=None, options=None):
                 self._ret = 0.0
-                return self.env.reset(**kwargs)
+                return super().reset(seed=seed, options=options)
 
             def step(self, action):
                 obs, r, terminated, truncated, info = self.env.step(action)

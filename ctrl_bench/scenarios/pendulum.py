@@ -28,7 +28,7 @@ from numba import njit
 
 from ctrl_bench import design
 from ctrl_bench.agents import tabular as tab
-from ctrl_bench.scenarios import actor
+from ctrl_bench.scenarios import ReplayableReset, actor
 
 # Pendulum-v1's constants (gymnasium/envs/classic_control/pendulum.py); the thesis uses its
 # defaults: a rod of l = 1 m, m = 1 kg, I = m l^2 / 3, sampling time 0.05 s.
@@ -404,7 +404,7 @@ def make_deep_env(scenario: Pendulum, steps: int):
     computed on x_k as for the tabular agents, and ``info["goal"]`` at the episode's end."""
     import gymnasium as gym
 
-    class _Env(gym.Wrapper):
+    class _Env(ReplayableReset, gym.Wrapper):  # rng_state: for a checkpoint at an episode start
         def __init__(self):
             super().__init__(gym.make("Pendulum-v1", max_episode_steps=steps))
             self.action_space = gym.spaces.Discrete(action_grid().size)
@@ -416,7 +416,7 @@ def make_deep_env(scenario: Pendulum, steps: int):
             return float(angle_normalize(th)), float(thd)
 
         def reset(self, *, seed=None, options=None):
-            self.env.reset(seed=seed, options=options)
+            super().reset(seed=seed, options=options)  # its random start is replaced by x_0
             base = self.env.unwrapped
             base.state = np.array(scenario.x0, dtype=np.float64)  # fixed x_0
             self._k = 0

@@ -1,0 +1,97 @@
+"""checkpoint_every on the deep pendulum and the lunar lander: a session interrupted between two
+checkpoints and run again writes the records of an uninterrupted run, byte for byte."""
+
+import numpy as np
+import pytest
+
+from ctrl_bench import checkpoints, cli
+from ctrl_bench.agents import ctdqn
+
+TINY = ["algo=ctdqn", "omega=0.5", "sessions=1", "episodes=6", "jobs=1", "algo.net_arch=[16]",
+        "algo.buffer_size=2000", "algo.batch_size=16", "algo.snapshot_episode=3"]  # fmt: skip
+STEPS = {"lunar": 60, "pendulum": 50}
+
+
+class _Interrupt(Exception):
+    pass
+
+
+def _stop_after(monkeypatch, episodes: int) -> None:
+    """Make the next session stop (raise) once ``episodes`` episodes are recorded."""
+
+    class Recorder(ctdqn.EpisodeRecorder):
+        def _on_step(self) -> bool:
+            going = super()._on_step()
+            if self.e == episodes:
+                raise _Interrupt
+            return going
+
+    monkeypatch.setattr(ctdqn, "EpisodeRecorder", Recorder)
+
+
+@pytest.mark.parametrize("env", ["lunar", "pendulum"])
+def test_an_interrupted_deep_session_resumes_to_the_same_records(tmp_path, monkeypatch, env):
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")  # the interrupt reaches us, not a sys.exit
+    args = ["run", f"env={env}", f"steps={STEPS[env]}", *TINY]
+    cli.main([*args, f"out={tmp_path / 'whole'}"])  # no checkpoints at all
+
+    cut = tmp_path / "cut"
+    resumable = [*args, "checkpoint_every=2", f"out={cut}"]
+    with monkeypatch.context() as m:
+        _stop_after(m, 5)  # after the episode-4 checkpoint, before the next
+        with pytest.raises(_Interrupt):
+            cli.main(resumable)
+    state = checkpoints.load_state(cut / "sessions" / "session_0000.ckpt")
+    assert state["e"] == 4 and state["training"]["env_rng"] is not None
+    assert state["snapshot"]  # the greedy snapshot of episode 3 travels with it
+    cli.main(resumable)
+    resumes = (cut / "sessions" / "resumes.jsonl").read_text()
+    assert '"from_episode": 4' in resumes  # went on from the checkpoint, not from scratch
+    for name in ("episodes.csv", "control.csv"):
+        assert (cut / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
+
+
+def _episode(env, actions) -> list:
+    """One episode from an unseeded reset: every observation's bytes, reward and end."""
+    obs, _ = env.reset()
+    seen = [np.asarray(obs).tobytes()]
+    for a in actions:
+        obs, r, terminated, truncated, info = env.step(a)
+        seen.append((np.asarray(obs).tobytes(), float(r), terminated, truncated, info.get("goal")))
+        if terminated or truncated:
+            break
+    return seen
+
+
+@pytest.mark.parametrize("env", ["lunar", "pendulum"])
+def test_a_fresh_env_replays_the_episode_begun_at_its_recorded_state(env):
+    from omegaconf import OmegaConf
+
+    from ctrl_bench.cli import _compose
+    from ctrl_bench.config import build_spec
+    from ctrl_bench.scenarios import pendulum as pend
+
+    cfg = _compose([f"env={env}", "algo=ctdqn", f"steps={STEPS[env]}", "out=unused"])
+    spec = build_spec(OmegaConf.to_container(cfg, resolve=True))
+
+    def make():
+        if env == "pendulum":
+            return pend.make_deep_env(spec.scenario, spec.steps)
+        return spec.scenario.make_deep_env(spec.steps)
+
+    actions = [k % 4 for k in range(STEPS[env])]
+    a = make()
+    a.reset(seed=3)
+    assert a.rng_state is None  # a seeded reset cannot be replayed
+    second = _episode(a, actions)
+    state = a.rng_state  # before the reset that began the second episode
+    assert state is not None
+    third = _episode(a, actions)
+    assert a.rng_state != state
+    assert (third != second) == (env == "lunar")  # new ground; the pendulum's x_0 is fixed
+
+    b = make()  # a fresh env, as a resumed session builds it
+    b.restore_rng(state)
+    assert _episode(b, actions) == second
+    assert b.rng_state == state
+    assert _episode(b, actions) == third
