@@ -35,4 +35,4 @@ hydra:
       override_dirname:
         exclude_keys: [out, experiment, sessions, episodes, steps, seed, engine, jobs, fresh,
           checkpoint_every]  # rerunning with another checkpoint_every resumes the same folder
-  output_subdir: .hydra
+  output_subdir: null  # no .hydra/: config.yaml and run.json, written under the lock, are the record

@@ -1,9 +1,5 @@
 """The ``ctrl-bench`` command line; the only module that knows Hydra.
 
-    ctrl-bench run [-m] KEY=VALUE ...     train (Hydra overrides; -m for a multirun sweep)
-    ctrl-bench table 5.1 --runs DIR       a thesis table from run directories
-    ctrl-bench plot 5.6 --runs DIR        a thesis figure from run directories
-
 Bad input gets one line on stderr and exit code 2, before any work starts.
 """
 
@@ -18,6 +14,25 @@ CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 GROUPS = ("env", "algo", "tutor", "experiment", "row")
 EXIT_USAGE = 2
 EXIT_FAULT = 3  # a numerical fault stopped a session
+EXIT_INTERRUPTED = 130  # Ctrl-C or SIGTERM: finished sessions are saved, a rerun resumes
+DESCRIPTION = """\
+Control-Tutored Reinforcement Learning experiments: a feedback controller (the tutor) steers
+the exploration of a Q-learning or DQN agent. Train S sessions x E episodes from Hydra configs,
+then build the thesis's tables and figures from the run folders.
+
+  ctrl-bench run env=pendulum algo=ctql sessions=2 episodes=30 out=runs/ctql
+  ctrl-bench run -m algo=ql,ctql,pctql out=runs/sweep      one run folder per combination
+  ctrl-bench run experiment=table5_1 out=runs/table5_1     a thesis table at full scale
+  ctrl-bench table 5.1 --runs runs/table5_1 --paper        the table, thesis values beside
+  ctrl-bench plot 5.6 --runs runs/table5_1 -o fig5_6.png   a figure
+  ctrl-bench progress --runs runs/table5_9                 how far saved sessions got
+
+`ctrl-bench run --help` lists the config groups and keys (Hydra's help). Exit codes: 0 done,
+2 bad input or unusable run folder, 3 numerical fault, 130 interrupted (rerun to resume)."""
+# keys that cannot change records (no folder of their own in a sweep; see conf/config.yaml)
+NON_RECORD_KEYS = ("out", "jobs", "fresh", "checkpoint_every")
+# keys a config reads with oc.select when present: appending them (+key=...) is meaningful
+APPENDABLE = ("env.checkpoint_every", "env.dqn.policy")
 # Hydra flags that take a value (so the value is not read as an override).
 _HYDRA_VALUE_FLAGS = {
     "--config-name",
@@ -87,6 +102,8 @@ def _job_overrides(overrides: list[str]) -> list[list[str]]:
 
 
 def _compose(overrides: list[str], hydra_node: bool = False):
+    import re
+
     from hydra import compose, initialize_config_dir
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
@@ -96,11 +113,98 @@ def _compose(overrides: list[str], hydra_node: bool = False):
             return compose("config", overrides=overrides, return_hydra_config=hydra_node)
     except (HydraException, OmegaConfBaseException) as e:
         msg = " ".join(str(e).split())
+        m = re.match(r"Could not override '([^']+)'", msg)
+        if m:  # Hydra's advice (append with +key) would add a key that nothing reads
+            key = m.group(1)
+            rest = [o for o in overrides if _override_key(o) != key]
+            raise UsageError(_no_such_key(key, rest)) from None
         raise UsageError(msg) from None
 
 
-def validate_overrides(args: list[str]) -> int:
-    """Compose and validate every job a ``run`` command would launch; returns the job count."""
+def _override_key(override: str) -> str:
+    return override.split("=", 1)[0].lstrip("+~")
+
+
+def _flat_keys(node, prefix: str = "") -> list[str]:
+    out = []
+    for k, v in node.items():
+        full = f"{prefix}{k}"
+        out.append(full)
+        if isinstance(v, dict):
+            out += _flat_keys(v, f"{full}.")
+    return out
+
+
+def _no_such_key(key: str, overrides: list[str]) -> str:
+    """One line for a key that no component reads, with the nearest real keys."""
+    import difflib
+
+    from omegaconf import OmegaConf
+
+    try:
+        cfg = OmegaConf.to_container(_compose(overrides), resolve=False)
+        keys = _flat_keys(cfg)
+    except UsageError:
+        keys = []
+    near = difflib.get_close_matches(key, keys, n=3, cutoff=0.6)
+    hint = f"; did you mean {' or '.join(near)}?" if near else ""
+    return f"{key}: no such key (no part of ctrl-bench reads it){hint}"
+
+
+def _check_appended(job: list[str]) -> None:
+    """``+key=...`` and ``++key=...`` may only name keys that some component reads."""
+    from omegaconf import OmegaConf
+
+    added = [o for o in job if o.startswith("+") and "=" in o]
+    added = [
+        o for o in added if _override_key(o) not in GROUPS and not o.lstrip("+").startswith("hydra")
+    ]
+    if not added:
+        return
+    base = OmegaConf.to_container(_compose([o for o in job if o not in added]), resolve=False)
+    known = set(_flat_keys(base)) | set(APPENDABLE)
+    for o in added:
+        if _override_key(o) not in known:
+            raise UsageError(_no_such_key(_override_key(o), [x for x in job if x not in added]))
+
+
+def _sweep_dirname_keys(jobs: list[list[str]], exclude: list[str]) -> list[str] | None:
+    """The ``exclude_keys`` of the sweep's folder names, less the keys this sweep varies.
+
+    Keys that change records but stay out of folder names by default (seed, sessions,
+    episodes, ...) name the folder when they are swept, so that no two jobs share one;
+    keys that cannot change records are refused as sweep keys. None when nothing changes.
+    """
+    values: dict[str, set] = {}
+    for job in jobs:
+        for o in job:
+            values.setdefault(_override_key(o), set()).add(o.split("=", 1)[1] if "=" in o else "")
+    seen = set()
+    for job in jobs:
+        key = tuple(sorted(job))
+        if key in seen:
+            raise UsageError(f"the sweep repeats one job ({' '.join(job)}): each once")
+        seen.add(key)
+    swept = {
+        k
+        for k, v in values.items()
+        if len(v) > 1 or any(not any(_override_key(o) == k for o in job) for job in jobs)
+    }
+    for k in sorted(swept):
+        if k in NON_RECORD_KEYS:
+            raise UsageError(
+                f"{k} is swept ({k}={','.join(sorted(values[k]))}) but cannot change records: "
+                "sweep keys that do, and give it one value"
+            )
+    named = [k for k in exclude if k in swept]
+    if not named:
+        return None
+    return [k for k in exclude if k not in swept]
+
+
+def validate_overrides(args: list[str]) -> tuple[int, list[str]]:
+    """Compose and validate every job a ``run`` command would launch; returns the job count
+    and the Hydra overrides to add (the folder-name rule of a sweep)."""
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
@@ -115,21 +219,57 @@ def validate_overrides(args: list[str]) -> int:
     elif len(_job_overrides(overrides)) > 1:
         raise UsageError("a sweep (a=1,2) needs -m/--multirun")
     jobs = _job_overrides(overrides)
+    extra = []
+    if len(jobs) > 1:
+        exclude = list(head.hydra.job.config.override_dirname.exclude_keys)
+        keep = _sweep_dirname_keys(jobs, exclude)
+        if keep is not None:
+            extra.append(f"hydra.job.config.override_dirname.exclude_keys=[{','.join(keep)}]")
     for job in jobs:
+        _check_appended(job)
         composed = _compose(job)
         try:
             cfg = OmegaConf.to_container(composed, resolve=True)
         except OmegaConfBaseException as e:
-            what = f"algo={composed.algo.get('name')} with env={composed.env.get('name')}"
-            msg = str(e).splitlines()[0]
-            raise UsageError(
-                f"{what} is not allowed: the config does not resolve ({msg})"
-            ) from None
+            raise UsageError(_unresolved(e, composed)) from None
         try:
             validate(cfg)
         except ConfigError as e:
             raise UsageError(str(e)) from None
-    return len(jobs)
+    out = Path(str(_compose(jobs[0]).out))  # the run folder, or a sweep's root
+    _check_out(out)
+    return len(jobs), extra
+
+
+def _unresolved(e, composed) -> str:
+    key = getattr(e, "full_key", None)
+    msg = str(e).splitlines()[0]
+    where = f"{key}: " if key else ""
+    if "Interpolation key" in msg:  # one group reads another's key: the pair does not fit
+        what = f"algo={composed.algo.get('name')} with env={composed.env.get('name')}"
+        return f"{what} is not allowed: the config does not resolve ({where}{msg})"
+    return f"{where}the config does not resolve ({msg})"
+
+
+def _check_out(out: Path) -> None:
+    """``out`` must be a folder this process can create and write in."""
+    import tempfile
+
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"out={out} is not allowed: it is a file, and a run needs a folder")
+    probe = out.absolute()
+    while not probe.exists():  # the nearest folder that exists: the run's will be made in it
+        probe = probe.parent
+    try:
+        if not probe.is_dir():
+            raise NotADirectoryError(20, f"{probe} is a file")
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as e:
+        raise UsageError(
+            f"out={out} is not allowed: cannot create or write the folder "
+            f"({e.strerror or type(e).__name__})"
+        ) from None
 
 
 def _hydra_task(cfg) -> None:
@@ -161,6 +301,9 @@ def _hydra_task(cfg) -> None:
         )
     except runner.RunDirError as e:
         fail(str(e))
+    except runner.Interrupted as e:
+        print(f"ctrl-bench: {e}", file=sys.stderr, flush=True)
+        sys.exit(EXIT_INTERRUPTED)
     except runner.NumericalFault as e:
         print(f"ctrl-bench: error: {run_dir}: {e}", file=sys.stderr)
         sys.exit(EXIT_FAULT)
@@ -178,38 +321,58 @@ def _summary_line(run_dir: Path, summary: dict) -> str:
 
 
 def cmd_run(args: list[str]) -> int:
+    import signal
+
     import hydra
 
+    old = signal.signal(signal.SIGTERM, _sigterm)  # until the runner holds a folder, too
     try:
-        validate_overrides(args)
-    except UsageError as e:
-        fail(str(e))
-    main = hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")(
-        _hydra_task
-    )
-    saved = sys.argv
-    sys.argv = ["ctrl-bench run", *args]
-    try:
-        main()
+        try:
+            _, extra = validate_overrides(args)
+        except UsageError as e:
+            fail(str(e))
+        main = hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")(
+            _hydra_task
+        )
+        saved = sys.argv
+        sys.argv = ["ctrl-bench run", *args, *extra]
+        try:
+            main()
+        finally:
+            sys.argv = saved
+    except KeyboardInterrupt:
+        print(
+            "ctrl-bench: interrupted; finished sessions are saved: rerun the same command to "
+            "resume",
+            file=sys.stderr,
+        )
+        sys.exit(EXIT_INTERRUPTED)
     finally:
-        sys.argv = saved
+        signal.signal(signal.SIGTERM, old)
     return 0
+
+
+def _sigterm(signum, frame):
+    raise KeyboardInterrupt
 
 
 # --- table and plot ----------------------------------------------------------------------------
 
 
 def cmd_table(ns: argparse.Namespace) -> int:
-    from ctrl_bench import tables
+    from ctrl_bench import io, tables
 
+    if ns.output is not None and ns.output.is_dir():
+        fail(f"--output {ns.output}: is a folder; name a file")
     try:
         text = tables.render(ns.table, ns.runs, fmt=ns.format, paper=ns.paper)
     except tables.TableError as e:
         fail(str(e))
     if ns.output:
-        from ctrl_bench import io
-
-        io.write_text(ns.output, text)
+        try:
+            io.write_text(ns.output, text)
+        except io.WriteError as e:
+            fail(f"--output: {e}")
     else:
         sys.stdout.write(text)
     return 0
@@ -218,22 +381,47 @@ def cmd_table(ns: argparse.Namespace) -> int:
 def cmd_plot(ns: argparse.Namespace) -> int:
     from ctrl_bench import plots, tables
 
+    if ns.output is not None:
+        formats = _image_formats()
+        suffix = ns.output.suffix.lstrip(".").lower()
+        if ns.output.is_dir():
+            fail(f"--output {ns.output}: is a folder; name a file")
+        if suffix not in formats:
+            fail(
+                f"--output {ns.output}: .{suffix or '(none)'} is not an image format; "
+                f"one of {', '.join(sorted(formats))}"
+            )
     try:
         path = plots.render(ns.figure, ns.runs, ns.output)
     except tables.TableError as e:
         fail(str(e))
+    except OSError as e:
+        fail(f"--output {ns.output}: cannot write it ({e.strerror or type(e).__name__})")
     print(path)
     return 0
 
 
+def _image_formats() -> dict:
+    """The file formats matplotlib writes (png, pdf, svg, ...)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return FigureCanvasBase.get_supported_filetypes()
+
+
 def cmd_progress(ns: argparse.Namespace) -> int:
-    from ctrl_bench.runner import session_progress
+    from ctrl_bench.runner import RunDirError, session_progress
 
     if not ns.runs.is_dir():
         fail(f"--runs {ns.runs}: no such directory")
     if ns.block < 1:
         fail(f"--block {ns.block}: must be a positive number of episodes")
-    rows = session_progress(ns.runs, ns.block)
+    try:
+        rows = session_progress(ns.runs, ns.block)
+    except RunDirError as e:
+        fail(str(e))
     if not rows:
         fail(f"no saved sessions under {ns.runs} (nothing has finished or checkpointed yet)")
     for r in rows:
@@ -254,9 +442,14 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] == "run":
         return cmd_run(argv[1:])
 
-    from ctrl_bench import plots, tables
+    from ctrl_bench import __version__, plots, tables
 
-    ap = argparse.ArgumentParser(prog="ctrl-bench", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(
+        prog="ctrl-bench",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument("--version", action="version", version=f"ctrl-bench {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     sub.add_parser("run", help="train: ctrl-bench run [-m] KEY=VALUE ... (Hydra overrides)")
     t = sub.add_parser("table", help="build a thesis table from run directories")

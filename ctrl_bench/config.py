@@ -6,7 +6,9 @@ one line and exit with code 2 before any work starts.
 
 from __future__ import annotations
 
+import math
 import numbers
+import os
 
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.design import Design, DesignError, minimal_performance_design
@@ -47,7 +49,8 @@ def _is_int(v) -> bool:
 
 
 def _is_real(v) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+    """A finite number: NaN and infinities are never a valid setting."""
+    return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _int(cfg, key, lo=None, hi=None, optional=False):
@@ -66,7 +69,10 @@ def _real(cfg, key, lo, hi, lo_open=False, hi_open=False):
         ok = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
     if not ok:
         brackets = ("(" if lo_open else "[", ")" if hi_open else "]")
-        raise ConfigError(key, v, f"a number in {brackets[0]}{lo}, {hi}{brackets[1]}")
+        what = "a finite number" if lo == -math.inf and hi == math.inf else "a number in "
+        if what.endswith("in "):
+            what += f"{brackets[0]}{lo}, {hi}{brackets[1]}"
+        raise ConfigError(key, v, what)
 
 
 def _choice(cfg, key, allowed):
@@ -99,6 +105,7 @@ def validate(cfg: dict) -> None:
     _int(cfg, "jobs", 1, optional=True)
     _int(cfg, "session", 0, cfg["sessions"] - 1, optional=True)
     _int(cfg, "checkpoint_every", 0)
+    _check_memory(cfg)
     if not isinstance(_get(cfg, "fresh"), bool):
         raise ConfigError("fresh", cfg["fresh"], "true or false")
     out = _get(cfg, "out")
@@ -122,8 +129,54 @@ def validate(cfg: dict) -> None:
     K = _get(cfg, "tutor.K")
     rows, cols = {"lunar": (2, 4), "herding": (1, 1)}.get(env, (1, 2))
     if not _is_matrix(K, rows, cols):
-        shape = "a 2 x 4 matrix [[...], [...]]" if env == "lunar" else "a list of 2 numbers"
+        shape = (
+            "a 2 x 4 matrix of finite numbers [[...], [...]]"
+            if env == "lunar"
+            else "a list of 2 finite numbers"
+        )
         raise ConfigError("tutor.K", K, shape)
+
+
+# what one episode and one greedy step cost in memory, all copies counted (the worker's array,
+# the parent's copy, the tidy frame, the CSV writer's buffers): an over-estimate on purpose
+EPISODE_BYTES = 400
+STEP_BYTES = 200
+
+
+def memory_bytes() -> int | None:
+    """This machine's physical memory, or None where the OS does not say."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KB", "MB", "GB", "TB", "PB"):
+        if n < 1024 or unit == "PB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} PB"
+
+
+def _check_memory(cfg: dict) -> None:
+    """Refuse a run whose records alone would not fit in half of this machine's memory."""
+    have = memory_bytes()
+    if have is None:
+        return
+    sessions = 1 if cfg.get("session") is not None else cfg["sessions"]
+    per_episode = cfg["episodes"] * EPISODE_BYTES
+    per_rollout = (cfg["steps"] + 1) * STEP_BYTES
+    need = sessions * (per_episode + per_rollout)
+    if need > have / 2:
+        key = max(("sessions", "episodes", "steps"), key=lambda k: cfg[k])  # the likely slip
+        raise ConfigError(
+            key,
+            cfg[key],
+            f"the run's records would need about {_size(need)} of memory, more than half of "
+            f"this machine's {_size(have)} (sessions={cfg['sessions']}, "
+            f"episodes={cfg['episodes']}, steps={cfg['steps']})",
+        )
 
 
 def _is_matrix(K, rows: int, cols: int) -> bool:
@@ -220,7 +273,7 @@ def _validate_pendulum(cfg: dict) -> None:
     _real(cfg, "env.x_max", 0.0, float("inf"), lo_open=True)
     x0 = _get(cfg, "env.x0")
     if not (isinstance(x0, (list, tuple)) and len(x0) == 2 and all(map(_is_real, x0))):
-        raise ConfigError("env.x0", x0, "a list of 2 numbers [theta, theta_dot]")
+        raise ConfigError("env.x0", x0, "a list of 2 finite numbers [theta, theta_dot]")
 
 
 PENDULUM_KEYS = ("reward", "prize", "prize_radius", "goal_radius", "goal_window", "x0", "x_max")

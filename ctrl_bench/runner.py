@@ -7,8 +7,10 @@ import multiprocessing as mp
 import os
 import platform
 import queue
+import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, replace
@@ -17,9 +19,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ctrl_bench import io, metrics
+from ctrl_bench import io, metrics, rundir
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.design import Design
+from ctrl_bench.rundir import (  # noqa: F401 - re-exported: the runner's vocabulary
+    IGNORED_FOR_RESUME,
+    NEW_KEY_DEFAULTS,
+    SESSIONS_DIR,
+    RunDirError,
+)
 from ctrl_bench.scenarios.carracing import CarRacingScenario
 from ctrl_bench.scenarios.herding import Herding
 from ctrl_bench.scenarios.lunar import Lunar
@@ -152,8 +160,8 @@ class NumericalFault(RuntimeError):
     """A NaN or infinite return or Q-value: the session stops, naming where it happened."""
 
 
-class RunDirError(ValueError):
-    """The run directory holds another run (a different config): refused."""
+class Interrupted(Exception):
+    """Ctrl-C or SIGTERM stopped the run; ``str()`` says what is saved (exit code 130)."""
 
 
 def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None) -> dict:
@@ -372,22 +380,29 @@ def _read_resumes(folder: Path) -> list[dict]:
 
 
 def _save_checkpoint(path: Path, state: dict) -> None:
-    import torch
+    from ctrl_bench import checkpoints
 
-    io.atomic_write(path, lambda tmp: torch.save(state, tmp))
+    checkpoints.save_state(path, state)
 
 
 def _load_checkpoint(path: Path, spec: RunSpec) -> dict | None:
-    """A session checkpoint of this spec's shape, or None (absent, unreadable: start over)."""
-    import torch
+    """A session checkpoint of this spec's shape, or None (absent, or of another shape: the
+    session starts over, with a warning).
+
+    It is read without running code (:func:`ctrl_bench.checkpoints.load_state`).
+
+    :raises RunDirError: the file does not load that way (torn, foreign, or carrying code)
+    """
+    from ctrl_bench import checkpoints
 
     if not path.exists():
         return None
     try:
-        state = torch.load(path, weights_only=False)
-    except Exception:  # noqa: BLE001 - a torn or foreign file: the session starts over
-        return None
+        state = checkpoints.load_state(path)
+    except checkpoints.CheckpointError as e:
+        raise RunDirError(str(e)) from None  # a plain error: it crosses the process pool
     if tuple(state.get("shape", ())) != (spec.episodes, 3 + tab.N_SOURCES):
+        _warn(f"{path} does not fit this run's shape: the session starts over")
         return None
     return state
 
@@ -400,8 +415,6 @@ def session_progress(root: Path, block: int = 25) -> list[dict]:
     For long resumable runs (car racing): it reads the files the runner writes and trains
     nothing, so it can watch a study while the study goes on.
     """
-    import torch
-
     from ctrl_bench import checkpoints
 
     rows = []
@@ -409,9 +422,15 @@ def session_progress(root: Path, block: int = 25) -> list[dict]:
         packed = path.name.endswith(checkpoints.SUFFIX)
         if path.suffix not in (".npz", ".ckpt") and not packed:
             continue
+        name = rundir.SESSION_NAME.match(path.name)
+        if name is None or not path.is_file():
+            raise RunDirError(
+                f"{path}: not a file ctrl-bench writes in sessions/ (session_NNNN.npz, "
+                "session_NNNN.ckpt, session_NNNN.ckpt.xz): move it out of the run folder"
+            )
         row = {
             "run": str(path.parent.parent.relative_to(root)),
-            "session": int(path.name.split(".")[0].split("_")[1]),
+            "session": int(name.group(1)),
             "state": {".npz": "finished", ".ckpt": "checkpoint"}.get(path.suffix, "packed"),
             "saved": _dt.datetime.fromtimestamp(path.stat().st_mtime, _dt.timezone.utc),
         }
@@ -421,13 +440,15 @@ def session_progress(root: Path, block: int = 25) -> list[dict]:
                     out = z["out"]
                 done = len(out)
             elif packed:  # a carried checkpoint: its own time, not the file's (a clone's)
-                state, saved = checkpoints.unpack_with_time(path.read_bytes())
+                state, saved = checkpoints.load_packed(path)
                 out, done = state["out"], int(state["e"])
                 if saved is not None:
                     row["saved"] = _dt.datetime.fromisoformat(saved)
             else:
-                state = torch.load(path, weights_only=False, map_location="cpu")
+                state = checkpoints.load_state(path)
                 out, done = state["out"], int(state["e"])
+        except checkpoints.CheckpointError as e:  # never run what a file carries: refuse it
+            raise RunDirError(str(e)) from None
         except Exception as e:  # noqa: BLE001 - a torn file: say so and go on
             rows.append({**row, "error": f"unreadable ({type(e).__name__})"})
             continue
@@ -535,17 +556,20 @@ def session_records(spec: RunSpec, raw: dict) -> dict:
 
 # --- per-session files: the unit of resume -----------------------------------------------------
 
-SESSIONS_DIR = "sessions"
-
 
 def _session_path(run_dir: Path, session: int) -> Path:
     return run_dir / SESSIONS_DIR / f"session_{session:04d}.npz"
 
 
-def save_session(run_dir: Path, raw: dict) -> None:
+def save_session(run_dir: Path, raw: dict, fingerprint: str | None = None) -> None:
+    """Write a finished session's arrays, with the fingerprint of what produced it."""
+    arrays = {k: v for k, v in raw.items() if k != "session"}
+    if fingerprint is not None:
+        arrays["fingerprint"] = np.array(fingerprint)
+
     def write(tmp: Path):
         with open(tmp, "wb") as f:
-            np.savez(f, **{k: v for k, v in raw.items() if k != "session"})
+            np.savez(f, **arrays)
 
     io.atomic_write(_session_path(run_dir, raw["session"]), write)
 
@@ -558,30 +582,42 @@ def traj_shape(spec: RunSpec) -> tuple[int, int]:
     return (spec.steps + 1, 3)
 
 
-def load_session(run_dir: Path, session: int, spec: RunSpec) -> dict | None:
-    """A finished session's raw arrays, or None when absent or not of this spec's shape."""
+def load_session(
+    run_dir: Path, session: int, spec: RunSpec, fingerprint: str | None = None
+) -> dict | None:
+    """A finished session's raw arrays, or None when absent or damaged (redo it).
+
+    A file carrying another fingerprint than ``fingerprint`` was made by another config or
+    seed: refused. A file without one (written before fingerprints) is taken when its shape
+    fits, the run folder's config having matched already.
+
+    :raises RunDirError: the file belongs to another config or seed
+    """
     path = _session_path(run_dir, session)
     if not path.exists():
         return None
     try:
-        with np.load(path) as z:
+        with np.load(path, allow_pickle=False) as z:
             raw = {k: z[k] for k in ("out", "traj", "control")}
             if "first" in z.files:
                 raw["first"] = z["first"]
-    except (OSError, ValueError, KeyError):
-        return None  # unreadable or of an older layout: redo it
+            found = str(z["fingerprint"]) if "fingerprint" in z.files else None
+    except Exception as e:  # noqa: BLE001 - torn, empty or not an npz: BadZipFile, EOFError, ...
+        _warn(f"{path} is damaged ({type(e).__name__}): session {session} is trained again")
+        return None
+    if found is not None and fingerprint is not None and found != fingerprint:
+        raise RunDirError(
+            f"{path} was made by another config or seed than this run's (its fingerprint "
+            f"{found[:12]} is not {fingerprint[:12]}): move it away, or add fresh=true"
+        )
     if raw["out"].shape[0] != spec.episodes or raw["traj"].shape != traj_shape(spec):
+        _warn(f"{path} does not fit this run's shape: session {session} is trained again")
         return None
     return {"session": session, **raw}
 
 
-# keys that do not change a run's results
-IGNORED_FOR_RESUME = ("out", "jobs", "fresh", "checkpoint_every")
-
-
-# keys added after runs were made, with the value that reproduces those runs: a run directory
-# whose config lacks one resumes when the new config holds that value
-NEW_KEY_DEFAULTS = {"algo.policy": "mlp"}
+def _warn(message: str) -> None:
+    print(f"ctrl-bench: warning: {message}", file=sys.stderr, flush=True)
 
 
 def _config_diff(old: dict, new: dict, prefix: str = "") -> list[str]:
@@ -602,20 +638,21 @@ def _config_diff(old: dict, new: dict, prefix: str = "") -> list[str]:
 
 def prepare_run_dir(run_dir: Path, config: dict, fresh: bool = False) -> None:
     """Refuse a directory that holds a run of another config; ``fresh`` clears it instead."""
-    import shutil
-
     import yaml
 
     cfg_path = run_dir / "config.yaml"
     if fresh:
-        shutil.rmtree(run_dir / SESSIONS_DIR, ignore_errors=True)
-        for name in ("episodes.csv", "control.csv", "greedy.csv", "run.json"):
-            (run_dir / name).unlink(missing_ok=True)
+        rundir.clear(run_dir)
     elif cfg_path.exists():
         try:
-            old = yaml.safe_load(cfg_path.read_text()) or {}
-        except yaml.YAMLError:
-            old = {}
+            old = yaml.safe_load(cfg_path.read_text(encoding="utf-8")) or {}
+        except (yaml.YAMLError, UnicodeDecodeError, OSError) as e:
+            raise RunDirError(
+                f"{cfg_path}: not a ctrl-bench run config ({type(e).__name__}): choose another "
+                "out= or add fresh=true to start afresh there"
+            ) from None
+        if not isinstance(old, dict):
+            old = {"<config.yaml>": old}
         diffs = _config_diff(old, config)
         if diffs:
             shown = "; ".join(diffs[:3]) + ("; ..." if len(diffs) > 3 else "")
@@ -625,14 +662,39 @@ def prepare_run_dir(run_dir: Path, config: dict, fresh: bool = False) -> None:
             )
 
 
-class _QueueProgress:
-    """Picklable progress callback that forwards (session, episodes) to the parent process."""
+_PROGRESS_QUEUE = None  # in a session worker process: where its progress goes
 
-    def __init__(self, q):
-        self.q = q
+
+class _QueueProgress:
+    """Picklable progress callback: forwards (session, episodes) to the parent process through
+    the queue the worker was started with (:func:`_init_worker`)."""
 
     def __call__(self, session, n):
-        self.q.put((session, n))
+        _PROGRESS_QUEUE.put((session, n))
+
+
+def _init_worker(q) -> None:
+    """A session worker: Ctrl-C is the parent's to handle (it stops the workers itself), and
+    the worker dies with its parent however the parent dies (SIGKILL included)."""
+    global _PROGRESS_QUEUE
+    _PROGRESS_QUEUE = q
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent()
+
+
+def _die_with_parent() -> None:
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the parent died before the line above: do not outlive it
+        os._exit(1)
 
 
 class Progress:
@@ -684,6 +746,10 @@ class Progress:
 def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress):
     """Yield raw session results as they finish, in parallel processes when jobs > 1.
 
+    Sessions are submitted as workers free up (at most ``jobs`` in flight), so the parent's
+    memory does not grow with S. If anything stops the loop (Ctrl-C, SIGTERM, a fault in a
+    session), the workers are killed before the exception goes on.
+
     :param todo: session index -> its seed sequence
     """
     jobs = min(spec.jobs or os.cpu_count() or 1, len(todo))
@@ -692,15 +758,37 @@ def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress):
             yield run_session(spec, i, s, progress.episodes)
         return
     ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager, ProcessPoolExecutor(jobs, mp_context=ctx) as pool:
-        q = manager.Queue()
-        pending = {pool.submit(run_session, spec, i, s, _QueueProgress(q)) for i, s in todo.items()}
-        while pending:
+    q = ctx.Queue()
+    pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker, initargs=(q,))
+    items = iter(todo.items())
+    pending: set = set()
+    try:
+        while True:
+            while len(pending) < jobs and (item := next(items, None)) is not None:
+                pending.add(pool.submit(run_session, spec, *item, _QueueProgress()))
+            if not pending:
+                break
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
             _drain(q, progress)
             for f in done:
                 yield f.result()
         _drain(q, progress)
+    except BaseException:  # noqa: B036 - Ctrl-C, SIGTERM, GeneratorExit: stop the workers
+        _kill(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        q.close()
+        q.join_thread()
+
+
+def _kill(pool: ProcessPoolExecutor) -> None:
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for p in procs:
+        if p.is_alive():
+            p.kill()
+    for p in procs:
+        p.join(timeout=5)
 
 
 def _drain(q, progress: Progress):
@@ -726,25 +814,88 @@ def run(
     ``greedy.csv`` and ``run.json`` (provenance and per-session learning metrics), each written
     atomically, plus ``sessions/session_NNNN.npz`` as each session finishes. Rerunning over the
     same directory with the same config keeps the finished sessions and runs only the others,
-    so an interrupted run ends with the records an uninterrupted one would have.
+    so an interrupted run ends with the records an uninterrupted one would have. The folder is
+    held by this process for the whole run (:class:`ctrl_bench.rundir.RunLock`), and
+    ``run.json`` records the invocation as it starts, so a killed run still says who trained
+    its first sessions.
 
     :param fresh: discard what the directory holds and start again
     :param quiet: no progress bar (a line every five minutes instead)
-    :raises RunDirError: the directory holds a run of another config (and not ``fresh``)
+    :raises RunDirError: the directory holds a run of another config (and not ``fresh``),
+        another live process holds it, a file in it is not this run's, or it cannot be written
+    :raises Interrupted: Ctrl-C or SIGTERM; finished sessions are saved
     """
+    run_dir = Path(run_dir)
+    command = command if command is not None else sys.argv
+    with rundir.RunLock(run_dir, command), _sigterm_as_interrupt():
+        try:
+            return _run_locked(spec, run_dir, config, command, fresh, quiet)
+        except io.WriteError as e:
+            _set_status(run_dir, "failed")
+            raise RunDirError(f"{e}; {_saved_line(run_dir)}") from None
+        except KeyboardInterrupt:
+            _set_status(run_dir, "interrupted")
+            raise Interrupted(
+                f"interrupted: {_saved_line(run_dir)}; rerun the same command to resume"
+            ) from None
+        except Exception:
+            _set_status(run_dir, "failed")
+            raise
+
+
+def _saved_line(run_dir: Path) -> str:
+    folder = run_dir / SESSIONS_DIR
+    n = len(list(folder.glob("session_*.npz"))) if folder.is_dir() else 0
+    ckpt = len(list(folder.glob("session_*.ckpt"))) if folder.is_dir() else 0
+    text = f"{n} session{'s' if n != 1 else ''} saved in {run_dir}"
+    return text + (f" ({ckpt} more part-way, checkpointed)" if ckpt else "")
+
+
+class _sigterm_as_interrupt:
+    """SIGTERM (what ``timeout``, SLURM and systemd send) stops the run as Ctrl-C does."""
+
+    def __enter__(self):
+        self.old = None
+        if threading.current_thread() is threading.main_thread():
+            self.old = signal.signal(signal.SIGTERM, _raise_interrupt)
+        return self
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGTERM, self.old)
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
     import yaml
 
-    run_dir = Path(run_dir)
     prepare_run_dir(run_dir, config, fresh)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    rundir.check_sessions_dir(run_dir)
     io.write_text(run_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     started = _dt.datetime.now(_dt.timezone.utc)
     t0 = time.perf_counter()
     commit = git_commit()  # the code as it was when this run started
+    history = _earlier_runs(run_dir / "run.json")  # before this invocation's own record
+    invocation = {
+        "status": "running",
+        "command": command,
+        "git_commit": commit,
+        "started": started.isoformat(timespec="seconds"),
+        "pid": os.getpid(),
+    }
+    io.write_json(run_dir / "run.json", {**invocation, "history": history})
 
+    cores = os.cpu_count() or 1
+    if spec.jobs is not None and spec.jobs > cores:
+        _warn(f"jobs={spec.jobs} is more than this machine's {cores} cores: using {cores}")
+        spec = replace(spec, jobs=cores)
     seeds = session_seeds(spec.seed, spec.sessions)
     wanted = [spec.session] if spec.session is not None else list(range(spec.sessions))
-    raws = {i: r for i in wanted if (r := load_session(run_dir, i, spec)) is not None}
+    prints = {i: rundir.fingerprint(config, i, seeds[i]) for i in wanted}
+    raws = {i: r for i in wanted if (r := load_session(run_dir, i, spec, prints[i])) is not None}
     todo = {i: seeds[i] for i in wanted if i not in raws}
 
     if spec.checkpoint_every:
@@ -752,7 +903,7 @@ def run(
     progress = Progress(len(todo), spec.episodes, label=run_dir.name, quiet=quiet)
     try:
         for raw in _iter_sessions(spec, todo, progress):
-            save_session(run_dir, raw)
+            save_session(run_dir, raw, prints[raw["session"]])
             _session_path(run_dir, raw["session"]).with_suffix(".ckpt").unlink(missing_ok=True)
             raws[raw["session"]] = raw
             progress.session_done()
@@ -770,7 +921,8 @@ def run(
         for r in ordered
     ]
     summary = {
-        "command": command if command is not None else sys.argv,
+        "status": "finished",
+        "command": command,
         "git_commit": commit,
         "versions": package_versions(),
         "machine": machine(),
@@ -788,7 +940,6 @@ def run(
     resumes = _read_resumes(run_dir / SESSIONS_DIR)
     if resumes:  # sessions continued from a checkpoint, when and by which code
         summary["checkpoint_resumes"] = resumes
-    history = _earlier_runs(run_dir / "run.json")
     if history:  # a resumed run keeps who trained its sessions before, and when
         summary["history"] = history
     extra = [c for c in episodes.columns if c not in EPISODE_COLUMNS]
@@ -807,18 +958,50 @@ def run(
     return summary
 
 
-HISTORY_KEYS = ("command", "git_commit", "started", "finished", "wall_seconds", "sessions_resumed")
+HISTORY_KEYS = (
+    "status",
+    "command",
+    "git_commit",
+    "started",
+    "finished",
+    "wall_seconds",
+    "sessions_resumed",
+)
 
 
 def _earlier_runs(path: Path) -> list[dict]:
-    """The provenance of the earlier invocations over this run directory (its run.json)."""
+    """The provenance of the earlier invocations over this run directory (its run.json).
+
+    Call it holding the folder's lock: an invocation recorded as still running is then one
+    that was killed (its status becomes ``killed``).
+    """
     import json
 
     try:
         old = json.loads(path.read_text())
     except (OSError, ValueError):
         return []
-    return [*old.get("history", []), {k: old.get(k) for k in HISTORY_KEYS}]
+    if not isinstance(old, dict):
+        return []
+    last = {k: old.get(k) for k in HISTORY_KEYS if k in old or k != "status"}
+    if last.get("status") == "running":
+        last["status"] = "killed"
+    return [*old.get("history", []), last]
+
+
+def _set_status(run_dir: Path, status: str) -> None:
+    """Mark this invocation's record in run.json (best effort: the run is stopping)."""
+    import json
+
+    path = run_dir / "run.json"
+    try:
+        rec = json.loads(path.read_text())
+        if rec.get("status") == "running" and rec.get("pid") == os.getpid():
+            rec["status"] = status
+            rec["stopped"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            io.write_json(path, rec)
+    except (OSError, ValueError, AttributeError, io.WriteError):
+        pass
 
 
 def git_commit() -> str | None:

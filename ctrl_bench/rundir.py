@@ -1,0 +1,154 @@
+"""One run folder, one live process: its lock, the files a run writes, session fingerprints.
+
+A run folder is trained by one process at a time. The holder keeps an OS lock
+(``fcntl.flock``) on ``.lock`` in the folder, with its PID and command written inside for the
+message a second process prints. The OS drops the lock when the holder dies however it dies
+(SIGKILL included), so a lock file left behind by a dead process is stale by construction and
+the next process takes it. The file itself stays: deleting it would let two processes lock two
+different files of one name.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import os
+import re
+import socket
+from pathlib import Path
+
+LOCK_FILE = ".lock"
+SESSIONS_DIR = "sessions"
+# every file a run writes in its folder (fresh=true removes them all, with sessions/)
+RUN_FILES = (
+    "config.yaml",
+    "episodes.csv",
+    "control.csv",
+    "greedy.csv",
+    "tracks.csv",
+    "first_episode.csv",
+    "run.json",
+)
+# what sessions/ may hold: finished sessions, checkpoints (plain or packed), the resume log
+SESSION_NAME = re.compile(r"session_(\d{4,})\.(npz|ckpt|ckpt\.xz)$")
+SESSION_FILES = ("resumes.jsonl",)
+# leftovers of an atomic write a killed process never finished (io.atomic_write's temp files)
+_TEMP = re.compile(r"^\..+\.tmp$")
+
+# keys that cannot change a run's records: they name no folder, resume the same one, and are
+# left out of a session's fingerprint
+IGNORED_FOR_RESUME = ("out", "jobs", "fresh", "checkpoint_every")
+# keys added after runs were made, with the value that reproduces those runs: a run directory
+# whose config lacks one resumes when the new config holds that value
+NEW_KEY_DEFAULTS = {"algo.policy": "mlp"}
+
+
+class RunDirError(ValueError):
+    """The run directory cannot be used as asked (another config, another live process, a
+    file that is not this run's): refused, one line, exit code 2."""
+
+
+class RunLock:
+    """Hold ``run_dir`` for this process: ``with RunLock(run_dir): ...``.
+
+    :raises RunDirError: another live process holds the folder (the message names it), or
+        the folder cannot be created or written
+    """
+
+    def __init__(self, run_dir: Path, command: list[str] | None = None):
+        self.run_dir = Path(run_dir)
+        self.command = command
+        self.fd: int | None = None
+
+    def __enter__(self) -> RunLock:
+        import fcntl
+
+        path = self.run_dir / LOCK_FILE
+        try:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as e:
+            raise RunDirError(
+                f"out={self.run_dir}: cannot create or write the run folder ({_reason(e)})"
+            ) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise RunDirError(
+                f"{self.run_dir} is in use by another ctrl-bench process ({holder}): one "
+                "process trains a run folder at a time; wait for it or stop it, or choose "
+                "another out="
+            ) from None
+        now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        cmd = " ".join(self.command) if self.command else "ctrl-bench"
+        os.ftruncate(fd, 0)
+        os.pwrite(
+            fd, f"pid {os.getpid()} on {socket.gethostname()} since {now}: {cmd}\n".encode(), 0
+        )
+        self.fd = fd
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.fd is not None:
+            os.ftruncate(self.fd, 0)
+            os.close(self.fd)  # closing drops the lock
+            self.fd = None
+
+
+def _reason(e: OSError) -> str:
+    return e.strerror or type(e).__name__
+
+
+def clear(run_dir: Path) -> None:
+    """Remove every file a run writes in ``run_dir`` (``fresh=true``); call under the lock."""
+    import shutil
+
+    shutil.rmtree(run_dir / SESSIONS_DIR, ignore_errors=True)
+    for name in RUN_FILES:
+        (run_dir / name).unlink(missing_ok=True)
+
+
+def check_sessions_dir(run_dir: Path) -> None:
+    """Refuse a ``sessions/`` holding files the runner did not write; remove the temporary
+    files of an atomic write that a killed process left behind. Call under the lock."""
+    folder = run_dir / SESSIONS_DIR
+    if not folder.is_dir():
+        return
+    for path in sorted(folder.iterdir()):
+        if _TEMP.match(path.name) and path.is_file():
+            path.unlink(missing_ok=True)
+        elif not (path.is_file() and (SESSION_NAME.match(path.name) or path.name in SESSION_FILES)):
+            raise RunDirError(
+                f"{path}: not a file ctrl-bench writes in sessions/ (session_NNNN.npz, "
+                "session_NNNN.ckpt, resumes.jsonl): move it out of the run folder"
+            )
+
+
+def with_new_key_defaults(config: dict) -> dict:
+    """``config`` with the keys of :data:`NEW_KEY_DEFAULTS` it lacks set to their defaults."""
+    out = json.loads(json.dumps(config, default=str))
+    for full, value in NEW_KEY_DEFAULTS.items():
+        node = out
+        *parents, leaf = full.split(".")
+        for p in parents:
+            node = node.get(p) if isinstance(node, dict) else None
+        if isinstance(node, dict) and leaf not in node:
+            node[leaf] = value
+    return out
+
+
+def fingerprint(config: dict, session: int, seed) -> str:
+    """What produced one session: the resolved config less the keys that cannot change
+    records (and ``session``, which only picks which sessions a process runs), the session's
+    index and its seed sequence. A hex digest."""
+    cfg = {k: v for k, v in config.items() if k not in (*IGNORED_FOR_RESUME, "session")}
+    what = {
+        "config": with_new_key_defaults(cfg),
+        "session": int(session),
+        "seed": [str(seed.entropy), [int(k) for k in seed.spawn_key]],
+    }
+    blob = json.dumps(what, sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()[:32]
