@@ -18,7 +18,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ctrl_bench.tables import TableError, _read_csv, find_runs, row_key, row_label
+from ctrl_bench.tables import (
+    TableError,
+    check_one_config,
+    config_value,
+    find_runs,
+    read_trajectories,
+    row_key,
+    row_label,
+)
 
 WINDOW = 100  # moving average over the last 100 episodes (trailing window), as in the captions
 TUTORED_ROWS = [("ql", None), ("ctql", None), ("pctql", 0.01)]
@@ -32,7 +40,8 @@ def smoothed(episodes: pd.DataFrame, column: str, window: int = WINDOW) -> pd.Da
 
 
 def _select(runs, wanted, reward=None, env="pendulum"):
-    """Runs grouped by the wanted (algo, omega) rows; omega None matches any."""
+    """Runs grouped by the wanted (algo, omega) rows; omega None matches any. The runs of one
+    row are pooled: they must be of one config (tables.check_one_config)."""
     found = {}
     for run in runs:
         if run.config["env"].get("name") != env:
@@ -43,6 +52,8 @@ def _select(runs, wanted, reward=None, env="pendulum"):
         for w in wanted:
             if key[0] == w[0] and (w[1] is None or np.isclose(key[1], w[1])):
                 found.setdefault(w, []).append(run)
+    for w, rs in found.items():
+        check_one_config(row_label(w), rs)
     return found
 
 
@@ -220,12 +231,7 @@ def _greedy_errors(runs) -> pd.DataFrame:
     """||x_k - x*|| of every session's greedy rollout: one column per (run, session)."""
     cols = {}
     for r in runs:
-        path = r.path / "greedy.csv"
-        if not path.exists() and path.with_suffix(".csv.gz").exists():
-            path = path.with_suffix(".csv.gz")
-        if not path.exists():
-            raise TableError(f"{path}: missing (the greedy trajectories)")
-        g = _read_csv(path, ["session", "k", "error"])
+        g = read_trajectories(r, "greedy.csv", ["error"])
         for session, traj in g.groupby("session"):
             cols[(str(r.path), session)] = traj.set_index("k")["error"]
     return pd.DataFrame(cols)
@@ -239,6 +245,8 @@ def fig_4_2(runs, ax):
     mean, std = wide.mean(axis=1), wide.std(axis=1, ddof=1).fillna(0.0)
     _band(ax, wide.index.to_numpy(), mean, 2 * std, "mean ± 2 std (grey: each controller)")
     algo = mp[0].config["algo"]
+    config_value(mp[0], "algo.d_bar")
+    config_value(mp[0], "algo.k_s")
     ax.axhline(algo["d_bar"], color="k", ls="--", lw=1, label=f"d_bar = {algo['d_bar']}")
     ax.axvline(algo["k_s"], color="r", ls=":", lw=1, label=f"k_s = {algo['k_s']}")
     ax.set_xlabel("step k")
@@ -251,12 +259,7 @@ def fig_4_2(runs, ax):
 
 
 def _csv(run, name):
-    path = run.path / name
-    if not path.exists() and path.with_suffix(".csv.gz").exists():
-        path = path.with_suffix(".csv.gz")
-    if not path.exists():
-        raise TableError(f"{path}: missing")
-    return _read_csv(path, ["session", "k", "x1", "x2"])
+    return read_trajectories(run, name, ["x1", "x2"])
 
 
 def _herding_figure(figure, runs, ax, algo, file, what):
@@ -267,10 +270,13 @@ def _herding_figure(figure, runs, ax, algo, file, what):
     ]
     if not mine:
         raise TableError(f"no herding runs of algo={algo} for Figure {figure}")
+    for r in mine:
+        config_value(r, "episodes", whole=True)
     run = min(mine, key=lambda r: (r.config["episodes"], str(r.path)))
     traj = _csv(run, file)
     traj = traj[traj["session"] == traj["session"].min()].dropna()
-    dt = float(run.config["env"]["dt"])
+    dt = float(config_value(run, "env.dt"))
+    config_value(run, "env.rho_g")
     t = traj["k"].to_numpy() * dt
     ax.plot(t, traj["x1"], "k", lw=1.3, label="herder |x_h|")
     ax.plot(t, traj["x2"], "r", lw=1.3, label="target |x_t|")
