@@ -33,6 +33,9 @@ hydra:
     chdir: false
     config:
       override_dirname:
+        # keys left out of folder names: a swept one among experiment ... engine names the
+        # folders all the same (ctrl-bench adds it back); out ... checkpoint_every cannot change
+        # records, so a sweep over them is refused and a rerun with another value resumes
         exclude_keys: [out, experiment, sessions, episodes, steps, seed, engine, jobs, fresh,
-          checkpoint_every]  # rerunning with another checkpoint_every resumes the same folder
+          checkpoint_every]
   output_subdir: null  # no .hydra/: config.yaml and run.json, written under the lock, are the record

@@ -44,9 +44,14 @@ class CheckpointError(ValueError):
     """A checkpoint that cannot be loaded safely: torn, not a checkpoint, or one whose pickle
     would run code. ``str()`` is one line naming the file, why, and what to do."""
 
-    def __init__(self, path: str | Path, why: str):
+    def __init__(self, path: str | Path, why: str, unsafe: bool = False, cause: str = ""):
         self.path, self.why = str(path), " ".join(str(why).split())
+        self.unsafe = unsafe  # its pickle asks for more than weights: it would run code
+        self.cause = cause or type(self).__name__  # what torch raised, or what was missing
         super().__init__(f"{self.path}: {self.why}; {_ADVICE}")
+
+    def __reduce__(self):  # crosses a process pool intact
+        return (type(self), (self.path, self.why, self.unsafe, self.cause))
 
 
 # numpy dtypes of the arrays a checkpoint holds: the replay buffer (float32 observations and
@@ -90,20 +95,24 @@ def _why(e: BaseException) -> str:
     return f"torn or not a checkpoint ({type(e).__name__}: {first})".replace(": )", ")")
 
 
-def _torch_load(f: IO[bytes], name: str | Path) -> dict:
+def _torch_load(f: IO[bytes], name: str | Path, require=("training", "e")) -> dict:
     """``torch.load`` with weights only and :data:`ALLOWED_NUMPY`; a state dict with the keys
-    this module reads (``training``, ``e``), or :class:`CheckpointError`."""
+    ``require`` (by default those this module reads), or :class:`CheckpointError`."""
     import torch
 
     try:
         with torch.serialization.safe_globals(list(ALLOWED_NUMPY)):
             state = torch.load(f, weights_only=True, map_location="cpu")
     except Exception as e:  # noqa: BLE001 - refused, torn or foreign: whatever torch raises
-        raise CheckpointError(name, _why(e)) from None
-    for key in ("training", "e"):
+        why = _why(e)
+        unsafe = why.startswith("not a ctrl-bench checkpoint that loads without running code")
+        raise CheckpointError(name, why, unsafe, type(e).__name__) from None
+    for key in require:
         if not isinstance(state, dict) or key not in state:
             raise CheckpointError(name, f"not a ctrl-bench checkpoint (no {key!r})")
-    if not isinstance(state["training"], dict) or not isinstance(state["e"], int | np.integer):
+    if "training" in require and not isinstance(state["training"], dict):
+        raise CheckpointError(name, "not a ctrl-bench checkpoint (its 'training' or 'e')")
+    if not isinstance(state["e"], int | np.integer):
         raise CheckpointError(name, "not a ctrl-bench checkpoint (its 'training' or 'e')")
     return state
 
@@ -125,15 +134,15 @@ def save_state(path: str | Path, state: dict) -> Path:
     return io.atomic_write(path, lambda tmp: torch.save(state, tmp))
 
 
-def load_state(path: str | Path) -> dict:
+def load_state(path: str | Path, require=("training", "e")) -> dict:
     """A session checkpoint written by :func:`save_state`, loaded without running any of its
-    code (tensors on the CPU).
+    code (tensors on the CPU); ``require``: the keys it must hold.
 
     :raises FileNotFoundError: there is no such file
     :raises CheckpointError: it is torn, not a checkpoint, or would run code
     """
     with _open(path) as f:
-        return _torch_load(f, path)
+        return _torch_load(f, path, require)
 
 
 def load_state_bytes(data: bytes, name: str | Path) -> dict:

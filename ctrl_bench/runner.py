@@ -445,10 +445,13 @@ def session_progress(root: Path, block: int = 25) -> list[dict]:
                 if saved is not None:
                     row["saved"] = _dt.datetime.fromisoformat(saved)
             else:
-                state = checkpoints.load_state(path)
+                state = checkpoints.load_state(path, require=("out", "e"))
                 out, done = state["out"], int(state["e"])
-        except checkpoints.CheckpointError as e:  # never run what a file carries: refuse it
-            raise RunDirError(str(e)) from None
+        except checkpoints.CheckpointError as e:
+            if e.unsafe:  # a file that would run code: refused, never read on
+                raise RunDirError(str(e)) from None
+            rows.append({**row, "error": f"unreadable ({e.cause})"})
+            continue
         except Exception as e:  # noqa: BLE001 - a torn file: say so and go on
             rows.append({**row, "error": f"unreadable ({type(e).__name__})"})
             continue

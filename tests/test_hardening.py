@@ -2,7 +2,6 @@
 input, signals, damaged folders. Each fault gets one line and a clear exit code, and nothing
 that was finished is lost."""
 
-import errno
 import json
 import os
 import shutil
@@ -243,25 +242,27 @@ def test_an_unwritable_out_is_refused(cli, tmp_path):
         assert proc.returncode == 2 and "cannot create or write" in _one_line(proc)
 
 
-def test_a_full_disk_mid_run_keeps_the_finished_sessions(tmp_path, capsys, monkeypatch):
-    saved = []
-    real = runner.save_session
+def test_a_failing_disk_mid_run_keeps_the_finished_sessions(tmp_path):
+    """A real write failure: the OS refuses files over 20 kB (RLIMIT_FSIZE, as a full disk
+    refuses any byte). Each session file fits; the final episodes.csv of 4 sessions does not."""
+    import resource
 
-    def fill_up_after_one(run_dir, raw, fingerprint=None):
-        if saved:
-            raise runner.io.WriteError(
-                f"cannot write {run_dir}/sessions/x: {os.strerror(errno.ENOSPC)}"
-            )
-        real(run_dir, raw, fingerprint)
-        saved.append(raw["session"])
+    def small_files():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the write fails instead of killing us
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
 
-    monkeypatch.setattr(runner, "save_session", fill_up_after_one)
-    with pytest.raises(SystemExit) as exc:
-        cli_mod.main(["run", "algo=ql", "sessions=3", "episodes=10", "jobs=1", f"out={tmp_path}"])
-    assert exc.value.code == 2
-    line = _one_line(capsys.readouterr().err)
-    assert "No space left on device" in line and "1 session saved" in line
-    assert (tmp_path / "sessions" / "session_0000.npz").exists()
+    args = ["run", "algo=ql", "sessions=4", "episodes=200", "steps=20", "jobs=1"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "ctrl_bench.cli", *args, f"out={tmp_path}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        preexec_fn=small_files,
+    )
+    assert proc.returncode == 2
+    line = _one_line(proc)
+    assert "cannot write" in line and "episodes.csv" in line and "4 sessions saved" in line
+    assert len(list((tmp_path / "sessions").glob("session_*.npz"))) == 4
     assert json.loads((tmp_path / "run.json").read_text())["status"] == "failed"
 
 
@@ -295,10 +296,14 @@ def test_table_and_plot_outputs_that_cannot_be_written(cli, tmp_path):
 
 def test_an_unset_environment_variable_is_one_line(cli, tmp_path):
     env_var = "${oc.env:CTRL_BENCH_SURELY_UNSET}"
-    for args in ([f"algo.alpha={env_var}", f"out={tmp_path}/a"], [f"out={env_var}"]):
-        proc = cli("run", *TINY, *args)
+    for key in ("algo.alpha", "seed"):
+        proc = cli("run", *TINY, f"{key}={env_var}", f"out={tmp_path}/a")
         assert proc.returncode == 2
-        assert "CTRL_BENCH_SURELY_UNSET" in _one_line(proc)
+        line = _one_line(proc)  # names the key and the variable; blames no env/algo pairing
+        assert f"{key}: " in line and "CTRL_BENCH_SURELY_UNSET" in line
+        assert "with env=" not in line
+    proc = cli("run", *TINY, f"out={env_var}")
+    assert proc.returncode == 2 and "CTRL_BENCH_SURELY_UNSET" in _one_line(proc)
 
 
 def test_a_badly_named_file_under_sessions_is_one_line(cli, tmp_path):

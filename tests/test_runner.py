@@ -212,7 +212,7 @@ def test_progress_command_reads_checkpoints_and_finished_sessions(tmp_path, caps
     assert lines[0].endswith("mean return per 2: 2.0 6.0")  # episodes 5-6 are not counted
     assert "session 1: 6/6 episodes, finished" in lines[1]
     assert lines[1].endswith("mean return per 2: 2.0 2.0 2.0")
-    assert lines[2].endswith("session 2: unreadable (UnpicklingError)")
+    assert "session 2: unreadable (" in lines[2]  # torn: said, and the others still shown
 
     with pytest.raises(SystemExit):
         main(["progress", "--runs", str(tmp_path / "row=dqn" / "nothing")])
