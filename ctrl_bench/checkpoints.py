@@ -131,7 +131,13 @@ def save_state(path: str | Path, state: dict) -> Path:
     previous version, or complete. Returns ``path``."""
     import torch
 
-    return io.atomic_write(path, lambda tmp: torch.save(state, tmp))
+    def write(tmp):
+        try:
+            torch.save(state, tmp)
+        except RuntimeError as e:  # torch's writer reports a full disk so, not as OSError
+            raise OSError(f"torch.save: {' '.join(str(e).split())[:120]}") from None
+
+    return io.atomic_write(path, write)
 
 
 def load_state(path: str | Path, require=("training", "e")) -> dict:

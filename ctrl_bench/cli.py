@@ -10,6 +10,8 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from ctrl_bench.rundir import IGNORED_FOR_RESUME  # keys that cannot change records
+
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 GROUPS = ("env", "algo", "tutor", "experiment", "row")
 EXIT_USAGE = 2
@@ -29,8 +31,6 @@ then build the thesis's tables and figures from the run folders.
 
 `ctrl-bench run --help` lists the config groups and keys (Hydra's help). Exit codes: 0 done,
 2 bad input or unusable run folder, 3 numerical fault, 130 interrupted (rerun to resume)."""
-# keys that cannot change records (no folder of their own in a sweep; see conf/config.yaml)
-NON_RECORD_KEYS = ("out", "jobs", "fresh", "checkpoint_every")
 # keys a config reads with oc.select when present: appending them (+key=...) is meaningful
 APPENDABLE = ("env.checkpoint_every", "env.dqn.policy")
 # Hydra flags that take a value (so the value is not read as an override).
@@ -157,7 +157,9 @@ def _check_appended(job: list[str]) -> None:
 
     added = [o for o in job if o.startswith("+") and "=" in o]
     added = [
-        o for o in added if _override_key(o) not in GROUPS and not o.lstrip("+").startswith("hydra")
+        o
+        for o in added
+        if _override_key(o) not in GROUPS and _override_key(o).split(".")[0] != "hydra"
     ]
     if not added:
         return
@@ -191,7 +193,7 @@ def _sweep_dirname_keys(jobs: list[list[str]], exclude: list[str]) -> list[str] 
         if len(v) > 1 or any(not any(_override_key(o) == k for o in job) for job in jobs)
     }
     for k in sorted(swept):
-        if k in NON_RECORD_KEYS:
+        if k in IGNORED_FOR_RESUME:
             raise UsageError(
                 f"{k} is swept ({k}={','.join(sorted(values[k]))}) but cannot change records: "
                 "sweep keys that do, and give it one value"
@@ -294,6 +296,10 @@ def _hydra_task(cfg) -> None:
     )
     if parallel and spec.jobs is None:
         spec = dataclasses.replace(spec, jobs=1)
+    if parallel and hc.launcher._target_.endswith("JoblibLauncher"):
+        import os
+
+        runner.die_with_parent(os.getppid())  # a job of a local sweep ends with the sweep
     command = ["ctrl-bench", "run", *hc.overrides.task]
     try:
         summary = runner.run(
@@ -396,7 +402,8 @@ def cmd_plot(ns: argparse.Namespace) -> int:
     except tables.TableError as e:
         fail(str(e))
     except OSError as e:
-        fail(f"--output {ns.output}: cannot write it ({e.strerror or type(e).__name__})")
+        where = ns.output or f"the figure in {ns.runs}"
+        fail(f"--output {where}: cannot write it ({e.strerror or type(e).__name__})")
     print(path)
     return 0
 

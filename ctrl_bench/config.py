@@ -138,9 +138,10 @@ def validate(cfg: dict) -> None:
 
 
 # what one episode and one greedy step cost in memory, all copies counted (the worker's array,
-# the parent's copy, the tidy frame, the CSV writer's buffers): an over-estimate on purpose
-EPISODE_BYTES = 400
-STEP_BYTES = 200
+# the parent's copy, the tidy frame, the CSV writer's buffers); measured: 3000 pendulum sessions
+# of E = 200, N = 400 grew the parent by about 190 MB, 1.3x less than these give
+EPISODE_BYTES = 200
+STEP_BYTES = 100
 
 
 def memory_bytes() -> int | None:

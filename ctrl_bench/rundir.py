@@ -36,9 +36,9 @@ SESSION_FILES = ("resumes.jsonl",)
 # leftovers of an atomic write a killed process never finished (io.atomic_write's temp files)
 _TEMP = re.compile(r"^\..+\.tmp$")
 
-# keys that cannot change a run's records: they name no folder, resume the same one, and are
-# left out of a session's fingerprint
-IGNORED_FOR_RESUME = ("out", "jobs", "fresh", "checkpoint_every")
+# keys (dotted) that cannot change a run's records: they name no folder, resume the same one,
+# are left out of a session's fingerprint, and may differ between runs pooled into one row
+IGNORED_FOR_RESUME = ("out", "jobs", "fresh", "checkpoint_every", "env.checkpoint_every")
 # keys added after runs were made, with the value that reproduces those runs: a run directory
 # whose config lacks one resumes when the new config holds that value
 NEW_KEY_DEFAULTS = {"algo.policy": "mlp"}
@@ -121,10 +121,17 @@ def check_sessions_dir(run_dir: Path) -> None:
         if _TEMP.match(path.name) and path.is_file():
             path.unlink(missing_ok=True)
         elif not (path.is_file() and (SESSION_NAME.match(path.name) or path.name in SESSION_FILES)):
-            raise RunDirError(
-                f"{path}: not a file ctrl-bench writes in sessions/ (session_NNNN.npz, "
-                "session_NNNN.ckpt, resumes.jsonl): move it out of the run folder"
-            )
+            raise RunDirError(foreign_file(path))
+        elif path.suffix == ".ckpt" and path.with_suffix(".npz").exists():
+            path.unlink()  # the session finished; a stop came between its save and this unlink
+
+
+def foreign_file(path: Path) -> str:
+    """The one line for a file under sessions/ that ctrl-bench did not write."""
+    return (
+        f"{path}: not a file ctrl-bench writes in sessions/ (session_NNNN.npz, "
+        "session_NNNN.ckpt, session_NNNN.ckpt.xz, resumes.jsonl): move it out of the run folder"
+    )
 
 
 def with_new_key_defaults(config: dict) -> dict:
@@ -140,13 +147,35 @@ def with_new_key_defaults(config: dict) -> dict:
     return out
 
 
+def without(config: dict, keys) -> dict:
+    """``config`` less the dotted ``keys`` (a copy)."""
+    out = {}
+    for k, v in config.items():
+        if k in keys:
+            continue
+        inner = [key[len(k) + 1 :] for key in keys if key.startswith(f"{k}.")]
+        out[k] = without(v, inner) if isinstance(v, dict) and inner else v
+    return out
+
+
+def _canonical(v):
+    """Numbers as floats (1 and 1.0 are one setting), recursively."""
+    if isinstance(v, dict):
+        return {k: _canonical(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_canonical(x) for x in v]
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return float(v)
+    return v
+
+
 def fingerprint(config: dict, session: int, seed) -> str:
     """What produced one session: the resolved config less the keys that cannot change
     records (and ``session``, which only picks which sessions a process runs), the session's
     index and its seed sequence. A hex digest."""
-    cfg = {k: v for k, v in config.items() if k not in (*IGNORED_FOR_RESUME, "session")}
+    cfg = without(config, (*IGNORED_FOR_RESUME, "session"))
     what = {
-        "config": with_new_key_defaults(cfg),
+        "config": _canonical(with_new_key_defaults(cfg)),
         "session": int(session),
         "seed": [str(seed.entropy), [int(k) for k in seed.spawn_key]],
     }

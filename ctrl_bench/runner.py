@@ -164,14 +164,22 @@ class Interrupted(Exception):
     """Ctrl-C or SIGTERM stopped the run; ``str()`` says what is saved (exit code 130)."""
 
 
-def run_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None) -> dict:
+def run_session(
+    spec: RunSpec,
+    session: int,
+    seed: np.random.SeedSequence,
+    progress=None,
+    fingerprint: str | None = None,
+) -> dict:
     """Train one session and roll out its final policy; returns raw arrays.
 
     :param progress: called with (session, number of episodes just finished)
+    :param fingerprint: what produced the session (:func:`ctrl_bench.rundir.fingerprint`),
+        carried by its checkpoints
     :raises NumericalFault: when a return or a Q-value becomes NaN or infinite
     """
     if isinstance(spec.agent, DeepAgent):
-        return run_deep_session(spec, session, seed, progress)
+        return run_deep_session(spec, session, seed, progress, fingerprint)
     if isinstance(spec.scenario, Herding):
         return run_herding_session(spec, session, seed, progress)
     from ctrl_bench.scenarios import pendulum as pend
@@ -233,7 +241,13 @@ def _raw(session: int, out: np.ndarray, traj: np.ndarray, control: dict, first=N
     return raw
 
 
-def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None):
+def run_deep_session(
+    spec: RunSpec,
+    session: int,
+    seed: np.random.SeedSequence,
+    progress=None,
+    fingerprint: str | None = None,
+):
     """Train DQN / CT-DQN for E episodes; control metrics of the greedy snapshot (A.1, 5.4).
 
     With ``spec.checkpoint_every`` and ``spec.checkpoint_dir`` the session saves its whole
@@ -320,7 +334,7 @@ def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, 
     resumed = False
     if spec.checkpoint_every and spec.checkpoint_dir:
         path = Path(spec.checkpoint_dir) / f"session_{session:04d}.ckpt"
-        state = _load_checkpoint(path, spec)
+        state = _load_checkpoint(path, spec, fingerprint)
         if state is not None:
             restore_training_state(model, env, state["training"])
             rec.out[:] = state["out"]
@@ -340,6 +354,7 @@ def run_deep_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, 
                     "e": rec.e,
                     "snapshot": dict(snapshot),
                     "shape": rec.out.shape,
+                    "fingerprint": fingerprint,
                 },  # fmt: skip
             )
 
@@ -376,7 +391,13 @@ def _read_resumes(folder: Path) -> list[dict]:
         text = (folder / RESUMES_FILE).read_text()
     except OSError:
         return []
-    return [json.loads(ln) for ln in text.splitlines() if ln.strip()]
+    lines = []
+    for ln in text.splitlines():
+        try:
+            lines.append(json.loads(ln))
+        except ValueError:  # a line torn by a stop mid-write: the others still count
+            continue
+    return lines
 
 
 def _save_checkpoint(path: Path, state: dict) -> None:
@@ -385,13 +406,14 @@ def _save_checkpoint(path: Path, state: dict) -> None:
     checkpoints.save_state(path, state)
 
 
-def _load_checkpoint(path: Path, spec: RunSpec) -> dict | None:
+def _load_checkpoint(path: Path, spec: RunSpec, fingerprint: str | None = None) -> dict | None:
     """A session checkpoint of this spec's shape, or None (absent, or of another shape: the
     session starts over, with a warning).
 
     It is read without running code (:func:`ctrl_bench.checkpoints.load_state`).
 
-    :raises RunDirError: the file does not load that way (torn, foreign, or carrying code)
+    :raises RunDirError: the file does not load that way (torn, foreign, or carrying code),
+        or it carries the fingerprint of another config or seed
     """
     from ctrl_bench import checkpoints
 
@@ -401,6 +423,9 @@ def _load_checkpoint(path: Path, spec: RunSpec) -> dict | None:
         state = checkpoints.load_state(path)
     except checkpoints.CheckpointError as e:
         raise RunDirError(str(e)) from None  # a plain error: it crosses the process pool
+    found = state.get("fingerprint")
+    if found is not None and fingerprint is not None and found != fingerprint:
+        raise RunDirError(_foreign_session(path, found, fingerprint))
     if tuple(state.get("shape", ())) != (spec.episodes, 3 + tab.N_SOURCES):
         _warn(f"{path} does not fit this run's shape: the session starts over")
         return None
@@ -424,10 +449,7 @@ def session_progress(root: Path, block: int = 25) -> list[dict]:
             continue
         name = rundir.SESSION_NAME.match(path.name)
         if name is None or not path.is_file():
-            raise RunDirError(
-                f"{path}: not a file ctrl-bench writes in sessions/ (session_NNNN.npz, "
-                "session_NNNN.ckpt, session_NNNN.ckpt.xz): move it out of the run folder"
-            )
+            raise RunDirError(rundir.foreign_file(path))
         row = {
             "run": str(path.parent.parent.relative_to(root)),
             "session": int(name.group(1)),
@@ -609,14 +631,18 @@ def load_session(
         _warn(f"{path} is damaged ({type(e).__name__}): session {session} is trained again")
         return None
     if found is not None and fingerprint is not None and found != fingerprint:
-        raise RunDirError(
-            f"{path} was made by another config or seed than this run's (its fingerprint "
-            f"{found[:12]} is not {fingerprint[:12]}): move it away, or add fresh=true"
-        )
+        raise RunDirError(_foreign_session(path, found, fingerprint))
     if raw["out"].shape[0] != spec.episodes or raw["traj"].shape != traj_shape(spec):
         _warn(f"{path} does not fit this run's shape: session {session} is trained again")
         return None
     return {"session": session, **raw}
+
+
+def _foreign_session(path: Path, found: str, expected: str) -> str:
+    return (
+        f"{path} was made by another config or seed than this run's (its fingerprint "
+        f"{found[:12]} is not {expected[:12]}): move it away, or add fresh=true"
+    )
 
 
 def _warn(message: str) -> None:
@@ -627,7 +653,7 @@ def _config_diff(old: dict, new: dict, prefix: str = "") -> list[str]:
     diffs = []
     for key in sorted(set(old) | set(new)):
         full = f"{prefix}{key}"
-        if not prefix and key in IGNORED_FOR_RESUME:
+        if full in IGNORED_FOR_RESUME:
             continue
         if key not in old and full in NEW_KEY_DEFAULTS and new[key] == NEW_KEY_DEFAULTS[full]:
             continue
@@ -676,17 +702,20 @@ class _QueueProgress:
         _PROGRESS_QUEUE.put((session, n))
 
 
-def _init_worker(q) -> None:
+def _init_worker(q, parent: int) -> None:
     """A session worker: Ctrl-C is the parent's to handle (it stops the workers itself), and
-    the worker dies with its parent however the parent dies (SIGKILL included)."""
+    the worker dies with its parent however the parent dies (SIGKILL included). The parent
+    started it with SIGINT and SIGTERM blocked, so neither could land during start-up."""
     global _PROGRESS_QUEUE
     _PROGRESS_QUEUE = q
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _die_with_parent()
+    die_with_parent(parent)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
-def _die_with_parent() -> None:
+def die_with_parent(parent: int) -> None:
+    """Ask the kernel to kill this process when its parent ``parent`` dies (Linux)."""
     if not sys.platform.startswith("linux"):
         return
     import ctypes
@@ -696,8 +725,16 @@ def _die_with_parent() -> None:
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
         return
-    if os.getppid() == 1:  # the parent died before the line above: do not outlive it
+    if os.getppid() != parent:  # the parent died before the line above: do not outlive it
         os._exit(1)
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (a SLURM or cgroup limit counts)."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 class Progress:
@@ -746,38 +783,72 @@ class Progress:
         self.bar.close()
 
 
-def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress):
+class _signals_held:
+    """Hold Ctrl-C and SIGTERM back for a moment (they land right after): while a worker
+    starts, so that it never sees one before it ignores it; while a session is saved."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __enter__(self):
+        self.old = signal.pthread_sigmask(signal.SIG_BLOCK, self.SIGNALS)
+
+    def __exit__(self, *exc):
+        signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
+
+
+def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress, fingerprints=None, rescued=None):
     """Yield raw session results as they finish, in parallel processes when jobs > 1.
 
     Sessions are submitted as workers free up (at most ``jobs`` in flight), so the parent's
-    memory does not grow with S. If anything stops the loop (Ctrl-C, SIGTERM, a fault in a
-    session), the workers are killed before the exception goes on.
+    queue of work does not grow with S. Every session that finished is yielded before a fault
+    of another one is raised. If anything stops the loop (Ctrl-C, SIGTERM, a fault), the
+    workers are killed before the exception goes on, and the sessions that had completed
+    meanwhile are put in ``rescued`` for the caller to save.
 
     :param todo: session index -> its seed sequence
+    :param fingerprints: session index -> its fingerprint (for its checkpoints)
+    :param rescued: a list that receives, when the loop is stopped, the finished sessions it
+        had not yielded yet
     """
-    jobs = min(spec.jobs or os.cpu_count() or 1, len(todo))
+    fingerprints = fingerprints or {}
+    jobs = min(spec.jobs or usable_cores(), len(todo))
     if jobs <= 1:
         for i, s in todo.items():
-            yield run_session(spec, i, s, progress.episodes)
+            yield run_session(spec, i, s, progress.episodes, fingerprints.get(i))
         return
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
-    pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker, initargs=(q,))
+    pool = ProcessPoolExecutor(
+        jobs, mp_context=ctx, initializer=_init_worker, initargs=(q, os.getpid())
+    )
     items = iter(todo.items())
     pending: set = set()
+    unsaved: set = set()  # finished, not yet handed on
     try:
         while True:
             while len(pending) < jobs and (item := next(items, None)) is not None:
-                pending.add(pool.submit(run_session, spec, *item, _QueueProgress()))
+                with _signals_held():  # a worker may start here
+                    fut = pool.submit(
+                        run_session, spec, *item, _QueueProgress(), fingerprints.get(item[0])
+                    )
+                pending.add(fut)
             if not pending:
                 break
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
             _drain(q, progress)
-            for f in done:
+            unsaved = {f for f in done if f.exception() is None}
+            for f in list(unsaved):
                 yield f.result()
+                unsaved.discard(f)
+            failed = [f for f in done if f.exception() is not None]
+            if failed:
+                raise failed[0].exception()
         _drain(q, progress)
     except BaseException:  # noqa: B036 - Ctrl-C, SIGTERM, GeneratorExit: stop the workers
         _kill(pool)
+        if rescued is not None:
+            left = unsaved | {f for f in pending if f.done() and not f.cancelled()}
+            rescued += [f.result() for f in left if f.exception() is None]
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -877,6 +948,19 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
 
     prepare_run_dir(run_dir, config, fresh)
     rundir.check_sessions_dir(run_dir)
+    cores = usable_cores()
+    if spec.jobs is not None and spec.jobs > cores:
+        _warn(
+            f"jobs={spec.jobs} is more than the {cores} cores this process may use: using {cores}"
+        )
+        spec = replace(spec, jobs=cores)
+    seeds = session_seeds(spec.seed, spec.sessions)
+    wanted = [spec.session] if spec.session is not None else list(range(spec.sessions))
+    prints = {i: rundir.fingerprint(config, i, seeds[i]) for i in wanted}
+    # every refusal (a foreign session file) comes before this invocation writes anything
+    raws = {i: r for i in wanted if (r := load_session(run_dir, i, spec, prints[i])) is not None}
+    todo = {i: seeds[i] for i in wanted if i not in raws}
+
     io.write_text(run_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     started = _dt.datetime.now(_dt.timezone.utc)
     t0 = time.perf_counter()
@@ -891,25 +975,25 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
     }
     io.write_json(run_dir / "run.json", {**invocation, "history": history})
 
-    cores = os.cpu_count() or 1
-    if spec.jobs is not None and spec.jobs > cores:
-        _warn(f"jobs={spec.jobs} is more than this machine's {cores} cores: using {cores}")
-        spec = replace(spec, jobs=cores)
-    seeds = session_seeds(spec.seed, spec.sessions)
-    wanted = [spec.session] if spec.session is not None else list(range(spec.sessions))
-    prints = {i: rundir.fingerprint(config, i, seeds[i]) for i in wanted}
-    raws = {i: r for i in wanted if (r := load_session(run_dir, i, spec, prints[i])) is not None}
-    todo = {i: seeds[i] for i in wanted if i not in raws}
-
     if spec.checkpoint_every:
         spec = replace(spec, checkpoint_dir=str(run_dir / SESSIONS_DIR))
     progress = Progress(len(todo), spec.episodes, label=run_dir.name, quiet=quiet)
-    try:
-        for raw in _iter_sessions(spec, todo, progress):
+
+    def keep(raw):
+        with _signals_held():  # a stop lands after the save, not half-way through it
             save_session(run_dir, raw, prints[raw["session"]])
             _session_path(run_dir, raw["session"]).with_suffix(".ckpt").unlink(missing_ok=True)
-            raws[raw["session"]] = raw
-            progress.session_done()
+        raws[raw["session"]] = raw
+        progress.session_done()
+
+    rescued: list = []
+    try:
+        for raw in _iter_sessions(spec, todo, progress, prints, rescued):
+            keep(raw)
+    except BaseException:
+        for raw in rescued:  # finished in a worker as the run was stopped: saved all the same
+            keep(raw)
+        raise
     finally:
         progress.close()
     ordered = [session_records(spec, raws[i]) for i in wanted]
@@ -963,6 +1047,7 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
 
 HISTORY_KEYS = (
     "status",
+    "stopped",
     "command",
     "git_commit",
     "started",

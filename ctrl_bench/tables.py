@@ -18,7 +18,7 @@ import pandas as pd
 import yaml
 
 from ctrl_bench import metrics, stats
-from ctrl_bench.rundir import NEW_KEY_DEFAULTS
+from ctrl_bench.rundir import IGNORED_FOR_RESUME, NEW_KEY_DEFAULTS
 
 ALPHA = 0.05  # significance level of the bold marks
 
@@ -486,7 +486,7 @@ def row_label(key: tuple[str, float | None]) -> str:
 # (out, jobs, fresh, checkpoint_every) or they tell distinct sessions apart (seed, session,
 # sessions; a session counted twice is refused by _check_pool). Every other key, nested ones
 # included, must be equal.
-POOL_FREE_KEYS = ("out", "jobs", "fresh", "checkpoint_every", "seed", "session", "sessions")
+POOL_FREE_KEYS = (*IGNORED_FOR_RESUME, "seed", "session", "sessions")
 
 
 def _flat(config: dict, prefix: str = "") -> dict:

@@ -2,13 +2,14 @@
 
     python results/pack_runs.py SRC DEST
 
-Every finished run directory under SRC (one holding run.json) is copied to the same relative
+Every finished run directory under SRC (its run.json says so) is copied to the same relative
 path under DEST, replacing an earlier copy of it (other runs already under DEST stay):
 config.yaml, run.json, control.csv and tracks.csv as they are; episodes.csv, greedy.csv and
 first_episode.csv gzip-compressed (6 significant digits; tables and figures are rebuilt from
 this copy).
 """
 
+import json
 import shutil
 import sys
 from pathlib import Path
@@ -19,6 +20,10 @@ import pandas as pd
 def main(src: Path, dest: Path) -> None:
     for run_json in sorted(src.rglob("run.json")):
         run = run_json.parent
+        status = json.loads(run_json.read_text()).get("status", "finished")
+        if status != "finished" or not (run / "episodes.csv").exists():
+            print(f"{run}: not finished ({status}), not packed", file=sys.stderr)
+            continue  # run.json is written when a run starts: only a finished one is packed
         out = dest / run.relative_to(src)
         if out.exists():  # a run packed before: replace it; other runs under DEST stay
             shutil.rmtree(out)

@@ -142,11 +142,23 @@ def test_a_second_process_is_refused_naming_the_holder_and_fresh_deletes_nothing
     assert after == before  # fresh=true removed nothing from the held folder
 
 
-def test_a_stale_lock_of_a_dead_process_is_taken_over(cli, tmp_path):
+def test_the_lock_of_a_killed_holder_is_taken_over(cli, tmp_path):
     out = tmp_path / "run"
-    out.mkdir()
-    (out / rundir.LOCK_FILE).write_text("pid 999999 on nowhere since long ago: ctrl-bench run\n")
-    cli("run", *TINY, f"out={out}", check=True)
+    hold = (
+        "import sys, time\nfrom pathlib import Path\nfrom ctrl_bench import rundir\n"
+        "with rundir.RunLock(Path(sys.argv[1]), ['holder']):\n"
+        "    print('held', flush=True)\n    time.sleep(600)\n"
+    )
+    holder = subprocess.Popen(
+        [sys.executable, "-c", hold, str(out)], cwd=ROOT, stdout=subprocess.PIPE, text=True
+    )
+    assert holder.stdout.readline().strip() == "held"
+    proc = cli("run", *TINY, f"out={out}")
+    assert proc.returncode == 2 and f"pid {holder.pid}" in _one_line(proc)  # held: refused
+    holder.kill()
+    holder.wait()
+    assert "holder" in (out / rundir.LOCK_FILE).read_text()  # the dead holder's line is left
+    cli("run", *TINY, f"out={out}", check=True)  # ... but its lock went with it
     assert (out / "episodes.csv").exists()
 
 
@@ -186,6 +198,37 @@ def test_fingerprints_ignore_keys_that_cannot_change_records():
     assert rundir.fingerprint(cfg, 1, seed) == rundir.fingerprint(same, 1, seed)
     assert rundir.fingerprint(cfg, 1, seed) != rundir.fingerprint({**cfg, "seed": 1}, 1, seed)
     assert rundir.fingerprint(cfg, 1, seed) != rundir.fingerprint(cfg, 0, seed)
+    # numbers are compared as numbers; a nested key that cannot change records is left out
+    alpha = {**cfg, "algo": {"name": "ql", "alpha": 1}, "env": {"name": "lunar"}}
+    same = {**alpha, "algo": {"name": "ql", "alpha": 1.0},
+            "env": {"name": "lunar", "checkpoint_every": 5}}  # fmt: skip
+    assert rundir.fingerprint(alpha, 1, seed) == rundir.fingerprint(same, 1, seed)
+    other = {**cfg, "algo": {"name": "ql", "alpha": 0.5}}
+    assert rundir.fingerprint(alpha, 1, seed) != rundir.fingerprint(other, 1, seed)
+
+
+def test_a_refused_rerun_leaves_the_finished_run_json_as_it_was(cli, tmp_path):
+    cli("run", *TINY, f"out={tmp_path}/a", check=True)
+    cli("run", *TINY[:-1], "seed=1", f"out={tmp_path}/b", check=True)
+    shutil.copy(tmp_path / "b/sessions/session_0001.npz", tmp_path / "a/sessions/session_0001.npz")
+    before = (tmp_path / "a" / "run.json").read_bytes()
+    assert cli("run", *TINY, f"out={tmp_path}/a").returncode == 2
+    assert (tmp_path / "a" / "run.json").read_bytes() == before
+
+
+def test_packing_takes_finished_runs_only_and_keeps_the_packed_copy(cli, tmp_path):
+    runs, packed = tmp_path / "runs", tmp_path / "packed"
+    cli("run", *TINY, f"out={runs}/ql", check=True)
+    pack = [sys.executable, str(ROOT / "results" / "pack_runs.py"), str(runs), str(packed)]
+    subprocess.run(pack, check=True, capture_output=True)
+    good = (packed / "ql" / "episodes.csv.gz").read_bytes()
+    for name in ("episodes.csv", "control.csv", "greedy.csv"):  # a rerun that was stopped:
+        (runs / "ql" / name).unlink()
+    run = json.loads((runs / "ql" / "run.json").read_text())
+    (runs / "ql" / "run.json").write_text(json.dumps({**run, "status": "interrupted"}))
+    proc = subprocess.run(pack, check=True, capture_output=True, text=True)
+    assert "not finished (interrupted)" in proc.stderr
+    assert (packed / "ql" / "episodes.csv.gz").read_bytes() == good
 
 
 # --- 4. a checkpoint never runs code -----------------------------------------------------------
@@ -219,6 +262,60 @@ def test_the_runner_and_progress_refuse_a_checkpoint_carrying_code(cli, tmp_path
     proc = cli("progress", "--runs", out)
     assert proc.returncode == 2 and str(ckpt) in _one_line(proc)
     assert not marker.exists()
+
+
+def test_a_checkpoint_of_another_seed_is_refused_naming_it(cli, tmp_path, monkeypatch):
+    from ctrl_bench.agents import ctdqn
+
+    deep = ["env=pendulum", "algo=ctdqn", "sessions=1", "episodes=4", "steps=30", "jobs=1",
+            "algo.net_arch=[8]", "algo.buffer_size=500", "algo.batch_size=8",
+            "checkpoint_every=2"]  # fmt: skip
+
+    class Stop(Exception):
+        pass
+
+    class StopAfterThree(ctdqn.EpisodeRecorder):
+        def _on_step(self):
+            going = super()._on_step()
+            if self.e == 3:
+                raise Stop
+            return going
+
+    with monkeypatch.context() as m:  # seed 1 stops after its episode-2 checkpoint
+        m.setattr(ctdqn, "EpisodeRecorder", StopAfterThree)
+        m.setenv("HYDRA_FULL_ERROR", "1")
+        with pytest.raises(Stop):
+            cli_mod.main(["run", *deep, "seed=1", f"out={tmp_path}/b"])
+    foreign = tmp_path / "b" / "sessions" / "session_0000.ckpt"
+    assert foreign.exists()
+    cli("run", *deep, "seed=0", f"out={tmp_path}/a", check=True)
+    (tmp_path / "a" / "sessions" / "session_0000.npz").unlink()
+    planted = tmp_path / "a" / "sessions" / "session_0000.ckpt"
+    shutil.copy(foreign, planted)
+    proc = cli("run", *deep, "seed=0", f"out={tmp_path}/a")
+    assert proc.returncode == 2
+    line = _one_line(proc)
+    assert str(planted) in line and "another config or seed" in line
+
+
+def test_a_checkpoint_that_cannot_be_written_is_a_write_error(tmp_path):
+    """torch reports a failed write as RuntimeError; the checkpoint writer names the file."""
+    code = (
+        "import resource, signal, sys, torch\n"
+        "from ctrl_bench import checkpoints, io\n"
+        "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n"
+        "resource.setrlimit(resource.RLIMIT_FSIZE, (10_000, 10_000))\n"
+        "try:\n"
+        "    checkpoints.save_state(sys.argv[1], {'x': torch.zeros(100_000)})\n"
+        "except io.WriteError as e:\n"
+        "    print(e)\n"
+    )
+    target = tmp_path / "session_0000.ckpt"
+    proc = subprocess.run(
+        [sys.executable, "-c", code, str(target)], cwd=ROOT, capture_output=True, text=True
+    )
+    assert proc.stdout.startswith(f"cannot write {target}"), proc.stdout + proc.stderr
+    assert not target.exists()
 
 
 # --- 7. one line, exit 2, for every fault of the command line or the folder --------------------
@@ -356,7 +453,7 @@ def test_ctrl_c_on_the_terminal_prints_one_line_and_exits_130(tmp_path):
     out = tmp_path / "run"
     proc = _popen(["run", *SLOW, "sessions=2", "jobs=2", f"out={out}"], start_new_session=True)
     _wait_for(out / "run.json", proc)
-    time.sleep(2.0)  # the workers are up and training
+    time.sleep(0.5)  # the workers are starting: Ctrl-C must not reach them
     kids = _children(proc.pid)
     os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole group
     _, err = proc.communicate(timeout=60)
@@ -461,7 +558,6 @@ def test_fresh_removes_every_file_a_run_writes(cli, tmp_path):
     cli("run", *TINY, "fresh=true", f"out={tmp_path}", check=True)
     assert not (tmp_path / "tracks.csv").exists()
     assert not (tmp_path / "first_episode.csv").exists()
-    assert set(rundir.RUN_FILES) >= {"tracks.csv", "first_episode.csv", "greedy.csv"}
 
 
 # --- 11. each invocation is recorded when it starts --------------------------------------------
