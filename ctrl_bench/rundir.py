@@ -84,10 +84,16 @@ class RunLock:
             ) from None
         now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         cmd = " ".join(self.command) if self.command else "ctrl-bench"
-        os.ftruncate(fd, 0)
-        os.pwrite(
-            fd, f"pid {os.getpid()} on {socket.gethostname()} since {now}: {cmd}\n".encode(), 0
-        )
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(
+                fd, f"pid {os.getpid()} on {socket.gethostname()} since {now}: {cmd}\n".encode(), 0
+            )
+        except OSError as e:
+            os.close(fd)
+            raise RunDirError(
+                f"out={self.run_dir}: cannot write its lock file ({_reason(e)})"
+            ) from None
         self.fd = fd
         return self
 

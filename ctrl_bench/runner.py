@@ -380,8 +380,11 @@ def _log_resume(folder: Path, session: int, episode: int) -> None:
         "git_commit": git_commit(),
         "cpu": machine()["cpu"],  # a checkpoint carried to another kind of CPU may round apart
     }
-    with open(folder / RESUMES_FILE, "a") as f:
-        f.write(json.dumps(line) + "\n")
+    try:
+        with open(folder / RESUMES_FILE, "a") as f:
+            f.write(json.dumps(line) + "\n")
+    except OSError as e:
+        raise io.WriteError(f"cannot write {folder / RESUMES_FILE}: {e.strerror}") from None
 
 
 def _read_resumes(folder: Path) -> list[dict]:
