@@ -244,11 +244,9 @@ def fig_4_2(runs, ax):
         ax.plot(wide.index, wide[col], color="0.6", lw=0.4)
     mean, std = wide.mean(axis=1), wide.std(axis=1, ddof=1).fillna(0.0)
     _band(ax, wide.index.to_numpy(), mean, 2 * std, "mean ± 2 std (grey: each controller)")
-    algo = mp[0].config["algo"]
-    config_value(mp[0], "algo.d_bar")
-    config_value(mp[0], "algo.k_s")
-    ax.axhline(algo["d_bar"], color="k", ls="--", lw=1, label=f"d_bar = {algo['d_bar']}")
-    ax.axvline(algo["k_s"], color="r", ls=":", lw=1, label=f"k_s = {algo['k_s']}")
+    d_bar, k_s = config_value(mp[0], "algo.d_bar"), config_value(mp[0], "algo.k_s")
+    ax.axhline(d_bar, color="k", ls="--", lw=1, label=f"d_bar = {d_bar}")
+    ax.axvline(k_s, color="r", ls=":", lw=1, label=f"k_s = {k_s}")
     ax.set_xlabel("step k")
     ax.set_ylabel("||x_k - x*||")
     ax.set_title(
@@ -276,11 +274,11 @@ def _herding_figure(figure, runs, ax, algo, file, what):
     traj = _csv(run, file)
     traj = traj[traj["session"] == traj["session"].min()].dropna()
     dt = float(config_value(run, "env.dt"))
-    config_value(run, "env.rho_g")
+    rho_g = config_value(run, "env.rho_g")
     t = traj["k"].to_numpy() * dt
     ax.plot(t, traj["x1"], "k", lw=1.3, label="herder |x_h|")
     ax.plot(t, traj["x2"], "r", lw=1.3, label="target |x_t|")
-    ax.axhline(run.config["env"]["rho_g"], color="g", lw=1.2, label="goal radius rho_g")
+    ax.axhline(rho_g, color="g", lw=1.2, label="goal radius rho_g")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("radial coordinate (m)")
     e = run.config["episodes"]
