@@ -18,11 +18,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ctrl_bench.tables import (
+from ctrl_bench.results import (
     TableError,
     check_one_config,
     config_value,
     find_runs,
+    greedy_errors,
     read_trajectories,
     row_key,
     row_label,
@@ -41,7 +42,7 @@ def smoothed(episodes: pd.DataFrame, column: str, window: int = WINDOW) -> pd.Da
 
 def _select(runs, wanted, reward=None, env="pendulum"):
     """Runs grouped by the wanted (algo, omega) rows; omega None matches any. The runs of one
-    row are pooled: they must be of one config (tables.check_one_config)."""
+    row are pooled: they must be of one config (results.check_one_config)."""
     found = {}
     for run in runs:
         if run.config["env"].get("name") != env:
@@ -227,19 +228,9 @@ def fig_4_1(runs, ax):
     ax.legend()
 
 
-def _greedy_errors(runs) -> pd.DataFrame:
-    """||x_k - x*|| of every session's greedy rollout: one column per (run, session)."""
-    cols = {}
-    for r in runs:
-        g = read_trajectories(r, "greedy.csv", ["error"])
-        for session, traj in g.groupby("session"):
-            cols[(str(r.path), session)] = traj.set_index("k")["error"]
-    return pd.DataFrame(cols)
-
-
 def fig_4_2(runs, ax):
     mp = _mpql_runs("4.2", runs)
-    wide = _greedy_errors(mp)
+    wide = greedy_errors(mp)
     for col in wide.columns:
         ax.plot(wide.index, wide[col], color="0.6", lw=0.4)
     mean, std = wide.mean(axis=1), wide.std(axis=1, ddof=1).fillna(0.0)

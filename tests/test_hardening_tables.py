@@ -12,7 +12,7 @@ import pytest
 import yaml
 from conftest import run_cli
 
-from ctrl_bench import plots, tables
+from ctrl_bench import plots, results, tables
 from ctrl_bench.tables import TableError
 
 TINY = ["algo=ql", "sessions=2", "episodes=20"]
@@ -147,7 +147,7 @@ def test_a_one_session_folder_holds_that_session(made, tmp_path):
         df[df["session"] == 1].to_csv(run / name, index=False)
     tidy = tables.build("5.1", tmp_path)
     assert set(tidy["sessions"]) == {1}
-    plots._greedy_errors(tables.find_runs(tmp_path))  # its greedy.csv is whole too
+    results.greedy_errors(results.find_runs(tmp_path))  # its greedy.csv is whole too
     _edit_config(run, session=0)  # the same records under another session's config
     with pytest.raises(TableError, match="session 1, episode 1 .* is not one of the records"):
         tables.build("5.1", tmp_path)
@@ -194,15 +194,15 @@ def test_greedy_csv_inf_or_missing(made, tmp_path):
     g.loc[10, "error"] = np.inf
     g.to_csv(run / "greedy.csv", index=False)
     with pytest.raises(TableError, match=r"greedy\.csv: infinite value inf in column 'error'"):
-        plots._greedy_errors(tables.find_runs(tmp_path))
+        results.greedy_errors(results.find_runs(tmp_path))
     g.drop(index=10).to_csv(run / "greedy.csv", index=False)
     with pytest.raises(TableError, match=r"greedy\.csv: 801 records.*needs 802"):
-        plots._greedy_errors(tables.find_runs(tmp_path))
+        results.greedy_errors(results.find_runs(tmp_path))
     (run / "greedy.csv").unlink()
     with pytest.raises(TableError, match=r"greedy\.csv: missing"):
-        plots._greedy_errors(tables.find_runs(tmp_path))
+        results.greedy_errors(results.find_runs(tmp_path))
     with pytest.raises(TableError, match=r"first_episode\.csv: missing"):
-        plots._csv(tables.find_runs(tmp_path)[0], "first_episode.csv")
+        plots._csv(results.find_runs(tmp_path)[0], "first_episode.csv")
 
 
 def _car_run(root, name, tracks_per_session, algo="dqn"):
