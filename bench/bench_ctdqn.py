@@ -40,12 +40,12 @@ KW = dict(
 
 def sps(kind: str, steps: int) -> float:
     sc = pend.Pendulum(reward="gym")
-    env = pend.make_deep_env(sc, 400)
+    env = sc.make_deep_env(400)
     if kind == "dqn":
         model = DQN("MlpPolicy", env, **KW)
     else:
         omega = 0.0 if kind == "ctdqn0" else 0.05
-        tutor = pend.ObservationTutor(sc.make_tutor([5.83, 1.83]))
+        tutor = pend.PolePlacementTutor([5.83, 1.83])
         model = CTDQN("MlpPolicy", env, tutor=tutor, omega=omega, **KW)
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps)

@@ -27,12 +27,21 @@ then build the thesis's tables and figures from the run folders.
   ctrl-bench run experiment=table5_1 out=runs/table5_1     a thesis table at full scale
   ctrl-bench table 5.1 --runs runs/table5_1 --paper        the table, thesis values beside
   ctrl-bench plot 5.6 --runs runs/table5_1 -o fig5_6.png   a figure
+  ctrl-bench run env=gym env.id=CartPole-v1 tutor=cartpole_lqr algo=ctdqn omega=0.1
+                                                           any gymnasium env, any tutor
+  ctrl-bench table study --runs runs/cartpole              its table, any env
   ctrl-bench progress --runs runs/table5_9                 how far saved sessions got
 
 `ctrl-bench run --help` lists the config groups and keys (Hydra's help). Exit codes: 0 done,
 2 bad input or unusable run folder, 3 numerical fault, 130 interrupted (rerun to resume)."""
-# keys a config reads with oc.select when present: appending them (+key=...) is meaningful
-APPENDABLE = ("env.checkpoint_every", "env.dqn.policy")
+# keys a config reads with oc.select when present, and (ending in ".") nodes whose keys are
+# arguments (of a tutor's factory, of gymnasium.make): appending them (+key=...) is meaningful
+APPENDABLE = (
+    "env.checkpoint_every",
+    "env.dqn.policy",
+    "tutor.",
+    "env.kwargs.",
+)  # "x.": any key under x
 # Hydra flags that take a value (so the value is not read as an override).
 _HYDRA_VALUE_FLAGS = {
     "--config-name",
@@ -166,7 +175,8 @@ def _check_appended(job: list[str]) -> None:
     base = OmegaConf.to_container(_compose([o for o in job if o not in added]), resolve=False)
     known = set(_flat_keys(base)) | set(APPENDABLE)
     for o in added:
-        if _override_key(o) not in known:
+        key = _override_key(o)
+        if key not in known and not any(p.endswith(".") and key.startswith(p) for p in APPENDABLE):
             raise UsageError(_no_such_key(_override_key(o), [x for x in job if x not in added]))
 
 
@@ -371,7 +381,10 @@ def cmd_table(ns: argparse.Namespace) -> int:
     if ns.output is not None and ns.output.is_dir():
         fail(f"--output {ns.output}: is a folder; name a file")
     try:
-        text = tables.render(ns.table, ns.runs, fmt=ns.format, paper=ns.paper)
+        if ns.table == "study":
+            text = tables.render_study(ns.runs, fmt=ns.format, baseline=ns.baseline)
+        else:
+            text = tables.render(ns.table, ns.runs, fmt=ns.format, paper=ns.paper)
     except tables.TableError as e:
         fail(str(e))
     if ns.output:
@@ -462,12 +475,14 @@ def main(argv: list[str] | None = None) -> int:
     t = sub.add_parser("table", help="build a thesis table from run directories")
     t.add_argument(
         "table",
-        choices=[*sorted(tables.TABLES), "mpql", "herding"],
-        help="table number, or mpql (4.3.1) or herding (5.4.1): the claims of those studies",
+        choices=[*sorted(tables.TABLES), "mpql", "herding", "study"],
+        help="table number, or mpql (4.3.1) or herding (5.4.1): the claims of those studies; "
+        "study: learning and control metrics of every row under --runs (any env)",
     )
     t.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     t.add_argument("--format", choices=["md", "tex", "csv"], default="md")
     t.add_argument("--paper", action="store_true", help="add the thesis's printed values")
+    t.add_argument("--baseline", help="study: the algo of the row the others are tested against")
     t.add_argument("--output", "-o", type=Path, help="write to this file instead of stdout")
     p = sub.add_parser("plot", help="draw a thesis figure from run directories")
     p.add_argument("figure", choices=sorted(plots.FIGURES), help="figure number")

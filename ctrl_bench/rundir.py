@@ -42,6 +42,32 @@ IGNORED_FOR_RESUME = ("out", "jobs", "fresh", "checkpoint_every", "env.checkpoin
 # keys added after runs were made, with the value that reproduces those runs: a run directory
 # whose config lacks one resumes when the new config holds that value
 NEW_KEY_DEFAULTS = {"algo.policy": "mlp"}
+# configs written before the Scenario interface name no _target_: their env.name said which
+# scenario and which tutor ran, and these are the targets that reproduce them (strings only:
+# nothing is imported here)
+LEGACY_TARGETS = {
+    "pendulum": ("ctrl_bench.scenarios.pendulum.Pendulum",
+                 "ctrl_bench.scenarios.pendulum.PolePlacementTutor"),
+    "lunar": ("ctrl_bench.scenarios.lunar.Lunar", "ctrl_bench.scenarios.lunar.LunarTutor"),
+    "herding": ("ctrl_bench.scenarios.herding.Herding",
+                "ctrl_bench.scenarios.herding.lyapunov_tutor"),
+    "carracing": ("ctrl_bench.scenarios.carracing.CarRacingScenario",
+                  "ctrl_bench.scenarios.carracing.make_tutor"),
+}  # fmt: skip
+
+
+def key_defaults(config: dict) -> dict:
+    """The dotted keys a config of an older layout may lack, with the values that reproduce
+    it: :data:`NEW_KEY_DEFAULTS`, and the targets its ``env.name`` stood for."""
+    env = config.get("env") if isinstance(config, dict) else None
+    name = env.get("name") if isinstance(env, dict) else None
+    out = dict(NEW_KEY_DEFAULTS)
+    if isinstance(name, str) and name in LEGACY_TARGETS and "_target_" not in env:
+        scenario, tutor = LEGACY_TARGETS[name]
+        out["env._target_"] = scenario
+        if isinstance(config.get("tutor"), dict):
+            out["tutor._target_"] = tutor
+    return out
 
 
 class RunDirError(ValueError):
@@ -141,9 +167,9 @@ def foreign_file(path: Path) -> str:
 
 
 def with_new_key_defaults(config: dict) -> dict:
-    """``config`` with the keys of :data:`NEW_KEY_DEFAULTS` it lacks set to their defaults."""
+    """``config`` with the keys of :func:`key_defaults` it lacks set to their defaults."""
     out = json.loads(json.dumps(config, default=str))
-    for full, value in NEW_KEY_DEFAULTS.items():
+    for full, value in key_defaults(config).items():
         node = out
         *parents, leaf = full.split(".")
         for p in parents:
@@ -179,11 +205,24 @@ def fingerprint(config: dict, session: int, seed) -> str:
     """What produced one session: the resolved config less the keys that cannot change
     records (and ``session``, which only picks which sessions a process runs), the session's
     index and its seed sequence. A hex digest."""
-    cfg = without(config, (*IGNORED_FOR_RESUME, "session"))
+    cfg = with_new_key_defaults(without(config, (*IGNORED_FOR_RESUME, "session")))
+    legacy = LEGACY_TARGETS.get(cfg.get("env", {}).get("name"))
+    if legacy is not None:  # a thesis scenario and its own tutor: as before they were named
+        named = {"env._target_": legacy[0], "tutor._target_": legacy[1]}
+        cfg = without(cfg, [k for k, v in named.items() if _dotted(cfg, k) == v])
     what = {
-        "config": _canonical(with_new_key_defaults(cfg)),
+        "config": _canonical(cfg),
         "session": int(session),
         "seed": [str(seed.entropy), [int(k) for k in seed.spawn_key]],
     }
     blob = json.dumps(what, sort_keys=True, default=str).encode()
     return hashlib.sha256(blob).hexdigest()[:32]
+
+
+def _dotted(config: dict, key: str):
+    node = config
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node

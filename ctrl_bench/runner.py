@@ -13,42 +13,31 @@ import sys
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from ctrl_bench import io, metrics, rundir
+from ctrl_bench import io, metrics, records, rundir
 from ctrl_bench.agents import tabular as tab
+from ctrl_bench.checks import NumericalFault  # noqa: F401 - re-exported: the runner's vocabulary
 from ctrl_bench.design import Design
+from ctrl_bench.records import (  # noqa: F401 - re-exported: the results files' columns
+    CONTROL_COLUMNS,
+    EPISODE_COLUMNS,
+    GREEDY_COLUMNS,
+    TRACK_COLUMNS,
+)
 from ctrl_bench.rundir import (  # noqa: F401 - re-exported: the runner's vocabulary
     IGNORED_FOR_RESUME,
     NEW_KEY_DEFAULTS,
     SESSIONS_DIR,
     RunDirError,
 )
-from ctrl_bench.scenarios.carracing import CarRacingScenario
-from ctrl_bench.scenarios.herding import Herding
-from ctrl_bench.scenarios.lunar import Lunar
-from ctrl_bench.scenarios.pendulum import Pendulum
+from ctrl_bench.tutors import TutorSpec
 
 ENGINES = ("fast", "gym")
-EPISODE_COLUMNS = [
-    "session",
-    "episode",
-    "return",
-    "length",
-    "goal",
-    "tutor_share",
-    "random_share",
-    "explore_share",
-]
-CONTROL_COLUMNS = ["session", "k_s", "e_s", "J_greedy"]
-# the final policy's rollout: x1, x2 = (theta, theta_dot) on the pendulum, (x, y) on the lander
-GREEDY_COLUMNS = ["session", "k", "x1", "x2", "error"]
-# car racing: the greedy policy's return on each fixed evaluation track
-TRACK_COLUMNS = ["session", "track", "seed", "return", "length"]
 
 
 @dataclass(frozen=True)
@@ -133,11 +122,12 @@ class DeepAgent:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run: a scenario, an agent, a tutor gain and the runner's settings."""
+    """One run: a scenario (:class:`ctrl_bench.scenarios.base.Scenario`), an agent, a tutor
+    and the runner's settings."""
 
-    scenario: Pendulum | Lunar | Herding | CarRacingScenario
+    scenario: object
     agent: TabularAgent | DeepAgent
-    K: tuple
+    tutor: TutorSpec | None
     sessions: int
     episodes: int
     steps: int
@@ -146,7 +136,6 @@ class RunSpec:
     jobs: int | None = None
     design: Design | None = None  # mpQL's reward design (Chapter 4)
     session: int | None = None  # run only this session of the S (a unit of work for a cluster)
-    tutor_kwargs: dict = field(default_factory=dict)  # the tutor's model constants (lunar: T, m)
     checkpoint_every: int = 0  # deep agents: save the session every this many episodes (0: off)
     checkpoint_dir: str | None = None  # set by :func:`run`: the run's sessions/ folder
 
@@ -154,10 +143,6 @@ class RunSpec:
 def session_seeds(seed: int, sessions: int) -> list[np.random.SeedSequence]:
     """One independent seed sequence per session, spawned from the run's root seed."""
     return np.random.SeedSequence(seed).spawn(sessions)
-
-
-class NumericalFault(RuntimeError):
-    """A NaN or infinite return or Q-value: the session stops, naming where it happened."""
 
 
 class Interrupted(Exception):
@@ -180,65 +165,47 @@ def run_session(
     """
     if isinstance(spec.agent, DeepAgent):
         return run_deep_session(spec, session, seed, progress, fingerprint)
-    if isinstance(spec.scenario, Herding):
-        return run_herding_session(spec, session, seed, progress)
-    from ctrl_bench.scenarios import pendulum as pend
+    if spec.scenario.tabular:
+        return spec.scenario.run_tabular(spec, session, seed, progress)
+    return run_policy_session(spec, session, seed, progress)
 
-    agent_seed, env_seed = seed.spawn(2)
-    rng = np.random.default_rng(agent_seed)
+
+def greedy(model):
+    """obs -> the model's greedy action (``deterministic=True``: the tutor never acts)."""
+    return lambda obs: int(model.predict(obs, deterministic=True)[0])
+
+
+def run_policy_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None):
+    """The tutor alone or uniformly random actions on the deep agents' env (a scenario without
+    a tabular view): E episodes recorded as a learner's are, then one evaluation rollout."""
     sc = spec.scenario
-    p = sc.params(sc.make_tutor(spec.K), spec.design, spec.agent.d_bar)
-    Q = np.zeros((sc.n_states, p.actions.size))  # Q0 = 0, as CTQL requires (5.1)
-    agent = spec.agent.params()
-    out = np.zeros((spec.episodes, pend.OUT_COLUMNS))
-
-    if spec.engine == "fast":
-        episodes_fn, chunk = pend.run_episodes_fast, 200
+    env_seed, eval_seed = (int(v) for v in seed.generate_state(2) % (2**31))
+    rng = np.random.default_rng(seed)
+    env = sc.make_deep_env(spec.steps)
+    eval_steps = sc.evaluation_steps(spec.steps)
+    eval_env = sc.make_deep_env(eval_steps)
+    if spec.agent.rule == tab.TUTOR:
+        act, source = sc.make_tutor(spec.tutor), tab.SRC_TUTOR
     else:
-        env = sc.make_env(spec.steps)
-        env.reset(seed=int(env_seed.generate_state(1)[0]))
-
-        def episodes_fn(*args):
-            return pend.run_episodes_gym(env, *args)
-
-        chunk = 5
-
-    no_traj = np.zeros((0, 2))
-    for start in range(0, spec.episodes, chunk):
-        n = min(chunk, spec.episodes - start)
-        bad = episodes_fn(Q, n, spec.steps, agent, p, rng, out[start : start + n], no_traj)
-        _check(bad, session, start, out)
+        n = int(env.action_space.n)
+        act, source = (lambda obs: tab.random_action(n, rng)), tab.SRC_RANDOM
+    out = records.empty(spec.episodes)
+    for e in range(spec.episodes):
+        obs, _ = env.reset(seed=env_seed if e == 0 else None)
+        ret, k, info = 0.0, 0, {}
+        for k in range(1, spec.steps + 1):  # noqa: B007 - k: the episode's length
+            obs, r, terminated, truncated, info = env.step(act(obs))
+            ret += float(r)
+            if terminated or truncated:
+                break
+        out[e, records.RETURN], out[e, records.LENGTH] = ret, k
+        out[e, records.GOAL] = float(bool(info.get("goal", False)))
+        out[e, records.SOURCES + source] = k
+        records.check_finite(-1 if np.isfinite(ret) else 0, session, e, out)
         if progress is not None:
-            progress(session, n)
-
-    # Control metrics (Def. 3.2.2) on one rollout of the final policy, no learning: greedy
-    # (3.6) for the learners, the tutor or random actions for the two baselines.
-    traj = np.zeros((spec.steps + 1, 2))
-    ev = np.zeros((1, pend.OUT_COLUMNS))
-    episodes_fn(Q, 1, spec.steps, agent.evaluation(), p, rng, ev, traj)
-    errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
-    control = metrics.control_metrics(errors, sc.goal_radius, float(ev[0, 0]))
-    return _raw(session, out, np.column_stack([traj, errors]), control)
-
-
-def _check(bad: int, session: int, start: int, out: np.ndarray) -> None:
-    """Raise :class:`NumericalFault` when a chunk of episodes stopped on a non-finite value."""
-    if bad >= 0:
-        what = "Q-value" if np.isfinite(out[start + bad, 0]) else "return"
-        raise NumericalFault(
-            f"session {session}, episode {start + bad + 1}: a NaN or infinite {what}; "
-            "the session stops"
-        )
-
-
-def _raw(session: int, out: np.ndarray, traj: np.ndarray, control: dict, first=None) -> dict:
-    """A session's raw results: per-episode array, greedy trajectory (x1, x2, error), control,
-    and (herding) the trajectory of the first training episode."""
-    ctrl = np.array([np.nan if control[k] is None else control[k] for k in CONTROL_COLUMNS[1:]])
-    raw = {"session": session, "out": out, "traj": traj, "control": ctrl}
-    if first is not None:
-        raw["first"] = first
-    return raw
+            progress(session, 1)
+    control, traj = sc.evaluate(act, eval_env, eval_steps, eval_seed)
+    return records.raw(session, out, traj, control)
 
 
 def run_deep_session(
@@ -263,26 +230,18 @@ def run_deep_session(
         EpisodeTargetUpdate,
         restore_training_state,
     )
-    from ctrl_bench.scenarios import pendulum as pend
 
     torch.set_num_threads(1)  # one thread per session process
     a, sc = spec.agent, spec.scenario
     model_seed, eval_seed = (int(v) for v in seed.generate_state(2) % (2**31))
     policy_kwargs: dict = {"net_arch": list(a.net_arch)}
-    if isinstance(sc, Pendulum):
-        env, eval_env = pend.make_deep_env(sc, spec.steps), pend.make_deep_env(sc, spec.steps)
-        tutor = pend.ObservationTutor(sc.make_tutor(spec.K))
+    env = sc.make_deep_env(spec.steps)
+    eval_steps = sc.evaluation_steps(spec.steps)
+    eval_env = sc.make_deep_env(eval_steps)
+    tutor = sc.make_tutor(spec.tutor) if spec.tutor is not None else None
 
-        def evaluate(model):
-            return pend.evaluate_deep(sc, model, eval_env, spec.steps, eval_seed)
-    else:
-        env = sc.make_deep_env(spec.steps)
-        eval_steps = getattr(sc, "eval_steps", spec.steps)
-        eval_env = sc.make_deep_env(eval_steps)
-        tutor = sc.make_tutor(spec.K, **spec.tutor_kwargs)
-
-        def evaluate(model):
-            return sc.evaluate_deep(model, eval_env, eval_steps, eval_seed)
+    def evaluate(model):
+        return sc.evaluate(greedy(model), eval_env, eval_steps, eval_seed)
 
     if a.policy == "cnn":
         from ctrl_bench.agents.cnn import ThesisCNN
@@ -329,7 +288,7 @@ def run_deep_session(
         if progress is not None:
             progress(session, 1)
 
-    rec = EpisodeRecorder(spec.episodes, tab.N_SOURCES, on_episode)
+    rec = EpisodeRecorder(spec.episodes, on_episode)
     callbacks = [EpisodeTargetUpdate(), rec]
     resumed = False
     if spec.checkpoint_every and spec.checkpoint_dir:
@@ -363,7 +322,7 @@ def run_deep_session(
     model.learn(total_timesteps=remaining, callback=callbacks, reset_num_timesteps=not resumed)
     if not snapshot:  # fewer episodes than the snapshot episode: the final policy
         snapshot["control"], snapshot["traj"] = evaluate(model)
-    return _raw(session, rec.out, snapshot["traj"], snapshot["control"])
+    return records.raw(session, rec.out, snapshot["traj"], snapshot["control"])
 
 
 RESUMES_FILE = "resumes.jsonl"  # in sessions/: one line per session continued from a checkpoint
@@ -429,7 +388,7 @@ def _load_checkpoint(path: Path, spec: RunSpec, fingerprint: str | None = None) 
     found = state.get("fingerprint")
     if found is not None and fingerprint is not None and found != fingerprint:
         raise RunDirError(_foreign_session(path, found, fingerprint))
-    if tuple(state.get("shape", ())) != (spec.episodes, 3 + tab.N_SOURCES):
+    if tuple(state.get("shape", ())) != (spec.episodes, records.N_OUT):
         _warn(f"{path} does not fit this run's shape: the session starts over")
         return None
     return state
@@ -480,7 +439,7 @@ def session_progress(root: Path, block: int = 25) -> list[dict]:
         except Exception as e:  # noqa: BLE001 - a torn file: say so and go on
             rows.append({**row, "error": f"unreadable ({type(e).__name__})"})
             continue
-        returns = np.asarray(out)[:done, 0]
+        returns = np.asarray(out)[:done, records.RETURN]
         row.update(
             episodes=done,
             of=len(out),
@@ -490,96 +449,23 @@ def session_progress(root: Path, block: int = 25) -> list[dict]:
     return rows
 
 
-def run_herding_session(spec: RunSpec, session: int, seed: np.random.SeedSequence, progress=None):
-    """Tabular agents on the herding env (Sections 3.4, 5.4.1), through gymnasium."""
-    from ctrl_bench.scenarios import herding as hd
-
-    agent_seed, env_seed = seed.spawn(2)
-    rng = np.random.default_rng(agent_seed)
-    sc = spec.scenario
-    env = sc.make_env(spec.steps)
-    env.reset(seed=int(env_seed.generate_state(1)[0]))
-    tutor = sc.make_tutor(spec.K, **spec.tutor_kwargs)
-    Q = np.zeros((sc.grid.n_states + 1, sc.grid.n_actions))  # + the all-zero row, Q0 = 0
-    agent = spec.agent.params()
-    out = np.zeros((spec.episodes, 4 + tab.N_SOURCES))
-    first = np.zeros((spec.steps + 1, 3))  # the first training episode (Figure 5.4)
-    for start in range(0, spec.episodes, 5):
-        n = min(5, spec.episodes - start)
-        if start == 0:
-            bad = hd.run_episodes(env, Q, 1, agent, sc.grid, tutor, rng, out[:1], first)
-            if bad < 0 and n > 1:
-                bad = hd.run_episodes(env, Q, n - 1, agent, sc.grid, tutor, rng, out[1:n])
-                bad = bad + 1 if bad >= 0 else bad
-        else:
-            bad = hd.run_episodes(env, Q, n, agent, sc.grid, tutor, rng, out[start : start + n])
-        _check(bad, session, start, out)
-        if progress is not None:
-            progress(session, n)
-    traj = np.zeros((spec.steps + 1, 3))
-    ev = np.zeros((1, out.shape[1]))
-    hd.run_episodes(env, Q, 1, agent.evaluation(), sc.grid, tutor, rng, ev, traj)
-    dist = traj[~np.isnan(traj[:, 2]), 2]  # the target's distance from the goal
-    control = metrics.control_metrics(dist, sc.env.get("rho_g", 5.0), float(ev[0, 0]))
-    return _raw(session, out, traj, control, first)
-
-
 def session_records(spec: RunSpec, raw: dict) -> dict:
-    """The tidy records of one session: episodes, control metrics, greedy trajectory."""
-    session, out, traj = raw["session"], raw["out"], raw["traj"]
+    """The tidy records of one session: its episodes, control metrics and the scenario's
+    per-run files (greedy.csv, tracks.csv, ...)."""
+    session = raw["session"]
     control = {
         k: (None if np.isnan(v) else (int(v) if k == "k_s" else float(v)))
         for k, v in zip(CONTROL_COLUMNS[1:], raw["control"], strict=True)
     }
-    n = int(out.shape[0])
-    counts = out[:, 3:] / out[:, 1:2]
-    episodes = pd.DataFrame(
-        {
-            "session": session,
-            "episode": np.arange(1, n + 1),
-            "return": out[:, 0],
-            "length": out[:, 1].astype(np.int64),
-            "goal": out[:, 2].astype(np.int64),
-            "tutor_share": counts[:, tab.SRC_TUTOR],
-            "random_share": counts[:, tab.SRC_RANDOM] + counts[:, tab.SRC_TUTOR_RANDOM],
-            "explore_share": counts[:, tab.SRC_RANDOM] + counts[:, tab.SRC_GREEDY],
-        }
-    )
-    if out.shape[1] > 3 + tab.N_SOURCES:  # herding: the time the target needed to reach G
-        episodes["settling_time"] = out[:, 3 + tab.N_SOURCES]
-    if isinstance(spec.scenario, CarRacingScenario):
-        tracks = pd.DataFrame(
-            {
-                "session": session,
-                "track": np.arange(traj.shape[0]),
-                "seed": traj[:, 0].astype(np.int64),
-                "return": traj[:, 1],
-                "length": traj[:, 2].astype(np.int64),
-            }
-        )
-        return {"session": session, "episodes": episodes, "control": control, "tracks": tracks}
-    greedy = pd.DataFrame(
-        {
-            "session": session,
-            "k": np.arange(traj.shape[0]),
-            "x1": traj[:, 0],
-            "x2": traj[:, 1],
-            "error": traj[:, 2],
-        }
-    )
-    records = {"session": session, "episodes": episodes, "control": control, "greedy": greedy}
-    if "first" in raw:
-        f = raw["first"]
-        records["first"] = pd.DataFrame(
-            {
-                "session": session,
-                "k": np.arange(f.shape[0]),
-                "x1": f[:, 0],
-                "x2": f[:, 1],
-                "error": f[:, 2],
-            }
-        )
-    return records
+    sc = spec.scenario
+    extra = sc.extra_episode_columns if raw["out"].shape[1] > records.N_OUT else ()
+    episodes = records.episodes_frame(session, raw["out"], extra)
+    return {
+        "session": session,
+        "episodes": episodes,
+        "control": control,
+        "files": sc.records(session, raw),
+    }
 
 
 # --- per-session files: the unit of resume -----------------------------------------------------
@@ -603,11 +489,8 @@ def save_session(run_dir: Path, raw: dict, fingerprint: str | None = None) -> No
 
 
 def traj_shape(spec: RunSpec) -> tuple[int, int]:
-    """Shape of a session's greedy record: the rollout (N + 1, 3), or (tracks, 3) for car
-    racing (track seed, return, length on each evaluation track)."""
-    if isinstance(spec.scenario, CarRacingScenario):
-        return (spec.scenario.eval_tracks, 3)
-    return (spec.steps + 1, 3)
+    """Shape of a session's greedy record (the scenario's :meth:`traj_shape`)."""
+    return spec.scenario.traj_shape(spec.steps)
 
 
 def load_session(
@@ -652,17 +535,20 @@ def _warn(message: str) -> None:
     print(f"ctrl-bench: warning: {message}", file=sys.stderr, flush=True)
 
 
-def _config_diff(old: dict, new: dict, prefix: str = "") -> list[str]:
+def _config_diff(old: dict, new: dict, prefix: str = "", defaults=None) -> list[str]:
+    """The record-changing differences of two configs; a key the old one lacks equals its
+    default there (:func:`ctrl_bench.rundir.key_defaults`)."""
+    defaults = rundir.key_defaults(old) if defaults is None else defaults
     diffs = []
     for key in sorted(set(old) | set(new)):
         full = f"{prefix}{key}"
         if full in IGNORED_FOR_RESUME:
             continue
-        if key not in old and full in NEW_KEY_DEFAULTS and new[key] == NEW_KEY_DEFAULTS[full]:
+        if key not in old and full in defaults and new[key] == defaults[full]:
             continue
         a, b = old.get(key, "<missing>"), new.get(key, "<missing>")
         if isinstance(a, dict) and isinstance(b, dict):
-            diffs += _config_diff(a, b, prefix=f"{full}.")
+            diffs += _config_diff(a, b, prefix=f"{full}.", defaults=defaults)
         elif a != b:
             diffs.append(f"{full}: {a} -> {b}")
     return diffs
@@ -1035,15 +921,9 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
     extra = [c for c in episodes.columns if c not in EPISODE_COLUMNS]
     io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS + extra])
     io.write_csv(run_dir / "control.csv", control[CONTROL_COLUMNS])
-    if "tracks" in ordered[0]:  # car racing: the greedy policy on each evaluation track
-        tracks = pd.concat([r["tracks"] for r in ordered], ignore_index=True)
-        io.write_csv(run_dir / "tracks.csv", tracks[TRACK_COLUMNS])
-    else:
-        greedy = pd.concat([r["greedy"] for r in ordered], ignore_index=True)
-        io.write_csv(run_dir / "greedy.csv", greedy[GREEDY_COLUMNS])
-    if "first" in ordered[0]:  # herding: the first training episode of each session
-        first = pd.concat([r["first"] for r in ordered], ignore_index=True)
-        io.write_csv(run_dir / "first_episode.csv", first[GREEDY_COLUMNS])
+    for name in ordered[0]["files"]:  # the scenario's: greedy.csv, tracks.csv, ...
+        frames = [r["files"][name] for r in ordered]
+        io.write_csv(run_dir / name, pd.concat(frames, ignore_index=True))
     io.write_json(run_dir / "run.json", summary)
     return summary
 

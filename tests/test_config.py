@@ -20,18 +20,20 @@ GROUPS = {g: cli.group_options(g) for g in cli.GROUPS}
 
 
 def test_groups_are_populated():
-    assert GROUPS["env"] == ["carracing", "herding", "lunar", "pendulum"]
+    assert GROUPS["env"] == ["carracing", "gym", "herding", "lunar", "pendulum"]
     assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random", "mpql", "dqn", "ctdqn"}
     assert {"table5_1", "table5_2", "demo", "mpql"} <= set(GROUPS["experiment"])
 
 
 DEEP = {"dqn", "ctdqn"}
 HERDING = {"ql", "ctql", "pctql", "tutor", "random"}
+POLICIES = {"tutor", "random"}
+THESIS_ENVS = ["carracing", "herding", "lunar", "pendulum"]
 COMBOS = [
     (env, algo, env)  # each env with its own tutor
-    for env, algo in itertools.product(GROUPS["env"], GROUPS["algo"])
+    for env, algo in itertools.product(THESIS_ENVS, GROUPS["algo"])
     if env == "pendulum"
-    or (env in ("lunar", "carracing") and algo in DEEP)  # deep agents only
+    or (env in ("lunar", "carracing") and algo in DEEP | POLICIES)  # no tabular view
     or (env == "herding" and algo in HERDING)
 ]
 
@@ -44,10 +46,13 @@ def test_every_env_algo_tutor_composes(env, algo, tutor):
 
 
 def test_every_tutor_option_composes():
-    assert set(GROUPS["tutor"]) == set(GROUPS["env"])
+    assert set(THESIS_ENVS) <= set(GROUPS["tutor"])  # each thesis env has its own
+    env_of = {"cartpole_lqr": "gym", "mountaincar_energy": "gym", "none": "pendulum", "gym": "gym"}
     for tutor in GROUPS["tutor"]:
-        algo = "ctql" if tutor == "herding" else "dqn"
-        cfg = _compose([f"env={tutor}", f"algo={algo}", f"tutor={tutor}"])
+        env = env_of.get(tutor, tutor)
+        algo = {"herding": "ctql", "none": "ql", "gym": "dqn"}.get(tutor, "tutor")
+        extra = ["env.id=MountainCar-v0"] if tutor == "mountaincar_energy" else []
+        cfg = _compose([f"env={env}", f"algo={algo}", f"tutor={tutor}", *extra])
         validate(cfg)
 
 
@@ -161,10 +166,13 @@ def test_every_validation_rule_is_tested():
     from ctrl_bench import config
 
     src = Path(config.__file__).read_text()
-    checked = set(re.findall(r'_(?:int|real|choice)\(cfg, "([a-z_.0-9]+)"', src))
-    checked |= set(re.findall(r'_get\(cfg, "([a-z_.0-9]+)"\)', src))
+    for module in ("pendulum", "lunar", "herding", "carracing"):  # the scenarios' own keys
+        src += (Path(config.__file__).parent / "scenarios" / f"{module}.py").read_text()
+    checked = set(re.findall(r'(?:integer|real|choice)\(cfg, "([a-z_.0-9]+)"', src))
+    checked |= set(re.findall(r'\bget\(cfg, "([a-z_.0-9]+)"\)', src))
     covered = {key for _, key in BAD}
     covered |= {"env.name", "algo.name"}  # reached as the group choices env= and algo= above
+    covered |= {"env._target_"}  # tests/test_scenarios.py
     assert checked <= covered, checked - covered
 
 

@@ -6,7 +6,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from ctrl_bench.agents.ctdqn import CTDQN, EpisodeRecorder
-from ctrl_bench.agents.tabular import N_SOURCES, SRC_TUTOR
+from ctrl_bench.agents.tabular import SRC_TUTOR
 from ctrl_bench.scenarios import lunar, pendulum
 
 SMALL = dict(
@@ -22,14 +22,14 @@ SMALL = dict(
 
 
 def _deep_pendulum(steps=100):
-    return pendulum.make_deep_env(pendulum.Pendulum(reward="gym"), steps)
+    return pendulum.Pendulum(reward="gym").make_deep_env(steps)
 
 
 def _tutor_steps(omega, steps, seed=0):
     env = _deep_pendulum()
-    tutor = pendulum.ObservationTutor(pendulum.Pendulum().make_tutor([5.83, 1.83]))
+    tutor = pendulum.PolePlacementTutor([5.83, 1.83])
     model = CTDQN("MlpPolicy", env, tutor=tutor, omega=omega, seed=seed, **SMALL)
-    rec = EpisodeRecorder(steps // 100, N_SOURCES)
+    rec = EpisodeRecorder(steps // 100)
     model.learn(total_timesteps=steps, callback=rec)
     return rec.out[:, 3 + SRC_TUTOR].sum(), rec.out[:, 1].sum()
 
@@ -45,7 +45,7 @@ def test_omega_zero_never_calls_the_tutor():
         raise AssertionError("the tutor was called with omega = 0")
 
     model = CTDQN("MlpPolicy", _deep_pendulum(), tutor=tutor, omega=0.0, seed=0, **SMALL)
-    rec = EpisodeRecorder(5, N_SOURCES)
+    rec = EpisodeRecorder(5)
     model.learn(total_timesteps=500, callback=rec)
     assert rec.out[:, 3 + SRC_TUTOR].sum() == 0
 
@@ -129,7 +129,7 @@ def test_deep_pendulum_env_and_its_tutor():
     env = _deep_pendulum(steps=50)
     obs, _ = env.reset(seed=0)
     np.testing.assert_allclose(obs, [-1.0, 0.0, 0.0], atol=1e-6)  # hanging down, at rest
-    tutor = pendulum.ObservationTutor(pendulum.Pendulum().make_tutor([5.83, 1.83]))
+    tutor = pendulum.PolePlacementTutor([5.83, 1.83])
     assert pendulum.action_grid()[tutor(obs)] == -2.0  # saturated push, like the tabular tutor
     total = 0.0
     for _ in range(50):

@@ -69,14 +69,11 @@ def test_a_fresh_env_replays_the_episode_begun_at_its_recorded_state(env):
 
     from ctrl_bench.cli import _compose
     from ctrl_bench.config import build_spec
-    from ctrl_bench.scenarios import pendulum as pend
 
     cfg = _compose([f"env={env}", "algo=ctdqn", f"steps={STEPS[env]}", "out=unused"])
     spec = build_spec(OmegaConf.to_container(cfg, resolve=True))
 
     def make():
-        if env == "pendulum":
-            return pend.make_deep_env(spec.scenario, spec.steps)
         return spec.scenario.make_deep_env(spec.steps)
 
     actions = [k % 4 for k in range(STEPS[env])]

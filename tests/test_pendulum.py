@@ -30,7 +30,7 @@ def test_grids_sizes_and_values():
 
 def test_state_index_is_nearest_grid_point():
     sc = pend.Pendulum()
-    p = sc.params(sc.make_tutor([5.83, 1.83]))
+    p = sc.params(pend.PolePlacementTutor([5.83, 1.83]))
     th, thd = pend.theta_grid(), pend.theta_dot_grid()
     rng = np.random.default_rng(0)
     for x1, x2 in zip(rng.uniform(-math.pi, math.pi, 500), rng.uniform(-8, 8, 500), strict=True):
@@ -58,7 +58,7 @@ def test_gym_reward_eq_3_9():
 
 
 def test_tutor_projects_pole_placement_onto_actions():
-    tutor = pend.Pendulum().make_tutor([5.83, 1.83])
+    tutor = pend.PolePlacementTutor([5.83, 1.83])
     u = pend.action_grid()
     assert u[tutor([0.0, 0.0])] == 0.0
     # v = -(5.83 * 0.1 + 1.83 * 0.2) = -0.949 -> nearest torque -0.875 (grid step 0.225)
@@ -76,7 +76,7 @@ def test_tutor_stabilises_upright_from_near_it():
     With |u| <= 2 against a gravity torque of 5 sin(theta) it is a local controller: from
     0.3 rad it settles into a small quantisation cycle, from 0.6 rad it falls (as 5.4.2 says).
     """
-    tutor = pend.Pendulum().make_tutor([5.83, 1.83])
+    tutor = pend.PolePlacementTutor([5.83, 1.83])
     u = pend.action_grid()
 
     def tail_error(th0):

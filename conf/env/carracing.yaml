@@ -1,6 +1,7 @@
 # Car racing from pixels: gymnasium CarRacing-v3, 5 discrete actions (3.3.3, 5.4.4); deep agents
 # only. Observation: the last 3 frames, each grey (luma) and cropped 96x96 -> 94x94 (A.1 gives
 # 94x94x3 without saying how: our choice, README). Ends: N steps, off the playfield, 95% of tiles.
+_target_: ctrl_bench.scenarios.carracing.CarRacingScenario  # the scenario class (ctrl_bench/scenarios/base.py)
 name: carracing
 steps: 1000            # N (5.4.4)
 lap_fraction: 0.95     # an episode ends once this fraction of the track's tiles is visited (3.3.3)

@@ -1,4 +1,5 @@
 # Herding (3.4, 5.4.1): one herder pushes one target into ||x|| < rho_g; tabular agents only.
+_target_: ctrl_bench.scenarios.herding.Herding  # the scenario class (ctrl_bench/scenarios/base.py)
 name: herding
 steps: 2000            # N: 100 s at dt = 0.05 s (not stated)
 dt: 0.05               # simulation step (s), forward Euler (not stated)

@@ -1,4 +1,5 @@
 # Lunar lander: gymnasium LunarLander-v3, 4 discrete actions (3.3.2, 5.4.3); deep agents only.
+_target_: ctrl_bench.scenarios.lunar.Lunar  # the scenario class (ctrl_bench/scenarios/base.py)
 name: lunar
 goal_return: 200.0     # goal condition: episode return >= 200 (3.3.2)
 steps: 1000            # N (5.4.3)

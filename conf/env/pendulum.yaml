@@ -1,4 +1,5 @@
 # Tabular inverted pendulum on gymnasium's Pendulum-v1 (thesis 3.3.1, 5.4.2).
+_target_: ctrl_bench.scenarios.pendulum.Pendulum  # the scenario class (ctrl_bench/scenarios/base.py)
 name: pendulum
 reward: prize          # prize: eq. (3.8) | gym: eq. (3.9)
 prize: 5.0             # rho_bar of the prize function (5.6), 5.4.2

@@ -1,4 +1,5 @@
 # Image-processing tutor (5.4.4) on the newest grey frame: Roberts-operator road margins.
+_target_: ctrl_bench.scenarios.carracing.make_tutor  # the factory; the keys below but name are its arguments
 name: road_follower
 K: null                # no gain: the tutor is not a state feedback
 l_p: 10.0              # look-ahead point p_h, pixels in front of the car's centre (5.4.4)

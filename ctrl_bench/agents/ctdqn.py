@@ -15,6 +15,7 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import polyak_update
 
+from ctrl_bench import records
 from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
 
 
@@ -91,18 +92,18 @@ class EpisodeRecorder(BaseCallback):
     (for the greedy snapshot, progress, and the NaN check).
 
     :param episodes: E, the number of episodes to train
-    :param n_sources: number of action-source codes counted per episode
+    :param on_episode: called as ``on_episode(e, recorder)`` after episode e (1-based)
     """
 
-    def __init__(self, episodes: int, n_sources: int, on_episode=None):
+    def __init__(self, episodes: int, on_episode=None):
         super().__init__()
         self.episodes = episodes
         self.on_episode = on_episode
-        self.out = np.zeros((episodes, 3 + n_sources))
+        self.out = records.empty(episodes)  # one row per episode: records.OUT
         self.e = 0
         self._ret = 0.0
         self._len = 0
-        self._counts = np.zeros(n_sources)
+        self._counts = np.zeros(records.N_OUT - records.SOURCES)
 
     def _on_step(self) -> bool:
         self._ret += float(self.locals["rewards"][0])
@@ -111,8 +112,10 @@ class EpisodeRecorder(BaseCallback):
         if not self.locals["dones"][0]:
             return True
         info = self.locals["infos"][0]
-        self.out[self.e, :3] = self._ret, self._len, float(info.get("goal", False))
-        self.out[self.e, 3:] = self._counts
+        row = self.out[self.e]
+        row[records.RETURN], row[records.LENGTH] = self._ret, self._len
+        row[records.GOAL] = float(info.get("goal", False))
+        row[records.SOURCES : records.N_OUT] = self._counts
         self.e += 1
         self._ret, self._len = 0.0, 0
         self._counts[:] = 0

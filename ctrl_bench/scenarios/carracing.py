@@ -23,9 +23,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
+import pandas as pd
 
-from ctrl_bench.scenarios import ReplayableReset, actor
+from ctrl_bench.checks import ConfigError, get, integer, is_matrix, real
+from ctrl_bench.scenarios import ReplayableReset
+from ctrl_bench.scenarios.base import Scenario, TutorSpec
 
 # CarRacing-v3's discrete actions. Its documentation calls 1 "steer left" and 2 "steer right",
 # but action 1 turns the car clockwise (right) and 2 counter-clockwise (left): gymnasium issue
@@ -186,82 +190,173 @@ class CarTutor:
         return NOOP
 
 
-def make_env(steps: int, lap_fraction: float = 0.95):
+def make_tutor(K=None, **params) -> CarTutor:
+    """The road follower from its config keys (``K`` is there, null: no gain to give)."""
+    if K is not None:
+        raise ValueError(f"K={K}: the road follower is not a state feedback; leave tutor.K null")
+    if "road_grey" in params:
+        params["road_grey"] = tuple(float(v) for v in params["road_grey"])
+    return CarTutor(**{k: (float(v) if k != "road_grey" else v) for k, v in params.items()})
+
+
+CAR_TUTOR_KEYS = ("l_p", "dy", "acc_speed", "acc_angle", "brk_angle", "brk_speed", "creep_speed",
+                  "max_speed_bar", "edge_threshold")  # fmt: skip
+
+
+class CarRacingEnv(ReplayableReset, gym.Wrapper):
+    """CarRacing-v3 (discrete) as the agents see it (Sections 3.3.3, 5.4.4, A.1).
+
+    ## Action space
+
+    | | meaning |
+    |---|---|
+    | `Discrete(5)` | 0 nothing, 1 turn right, 2 turn left, 3 gas, 4 brake (gymnasium #1369) |
+
+    ## Observation space
+
+    `Box(0, 255, (3, 94, 94), uint8)`: the last three frames, oldest first, each the 96 x 96
+    RGB frame in grey (ITU-R 601 luma), cropped by one column each side and two rows at the
+    bottom. A reset fills all three with its first frame.
+
+    ## Rewards
+
+    gymnasium's own: -0.1 per frame, +1000/n per new track tile of n, -100 off the playfield.
+
+    ## Starting state
+
+    gymnasium's: a new random track from the env's ``np_random`` (a checkpoint at an episode
+    start replays it, ``rng_state``); the car at the start line, at rest.
+
+    ## Episode end
+
+    Terminated off the playfield (gymnasium's rule) or once ``lap_fraction`` of the tiles are
+    visited; truncated after ``steps`` steps. ``info["goal"]`` is always false: the thesis
+    gives this scenario no goal condition.
+
+    :param steps: N, the step limit
+    :param lap_fraction: the share of the track's tiles that ends an episode
+    """
+
+    def __init__(self, steps: int, lap_fraction: float = 0.95):
+        from ctrl_bench.scenarios.carracing_render import FastCarRacing
+
+        base = FastCarRacing(continuous=False)
+        super().__init__(gym.wrappers.TimeLimit(base, max_episode_steps=steps))
+        self.lap_fraction = float(lap_fraction)
+        self.observation_space = gym.spaces.Box(0, 255, (STACK, SIDE, SIDE), np.uint8)
+        self._stack = np.zeros((STACK, SIDE, SIDE), np.uint8)
+
+    def reset(self, *, seed=None, options=None):
+        frame, info = super().reset(seed=seed, options=options)  # notes the track's rng
+        self._stack[:] = to_gray(frame)
+        return self._stack.copy(), info
+
+    def step(self, action):
+        frame, r, terminated, truncated, info = self.env.step(int(action))
+        self._stack[:-1] = self._stack[1:]
+        self._stack[-1] = to_gray(frame)
+        base = self.env.unwrapped
+        if not terminated and base.tile_visited_count >= self.lap_fraction * len(base.track):
+            terminated = True  # 95% of the track visited (3.3.3)
+        if terminated or truncated:
+            info["goal"] = False  # no goal condition in this scenario (3.3.3)
+        return self._stack.copy(), r, terminated, truncated, info
+
+
+def make_env(steps: int, lap_fraction: float = 0.95) -> CarRacingEnv:
     """CarRacing-v3 (discrete) as the agent sees it: stacked grey frames, the thesis's ends."""
-    import gymnasium as gym
-
-    from ctrl_bench.scenarios.carracing_render import FastCarRacing
-
-    class _Env(ReplayableReset, gym.Wrapper):  # rng_state: the track generator's state
-        def __init__(self):
-            base = FastCarRacing(continuous=False)
-            super().__init__(gym.wrappers.TimeLimit(base, max_episode_steps=steps))
-            self.observation_space = gym.spaces.Box(0, 255, (STACK, SIDE, SIDE), np.uint8)
-            self._stack = np.zeros((STACK, SIDE, SIDE), np.uint8)
-
-        def reset(self, *, seed=None, options=None):
-            frame, info = super().reset(seed=seed, options=options)  # notes the track's rng
-            self._stack[:] = to_gray(frame)
-            return self._stack.copy(), info
-
-        def step(self, action):
-            frame, r, terminated, truncated, info = self.env.step(int(action))
-            self._stack[:-1] = self._stack[1:]
-            self._stack[-1] = to_gray(frame)
-            base = self.env.unwrapped
-            if not terminated and base.tile_visited_count >= lap_fraction * len(base.track):
-                terminated = True  # 95% of the track visited (3.3.3)
-            if terminated or truncated:
-                info["goal"] = False  # no goal condition in this scenario (3.3.3)
-            return self._stack.copy(), r, terminated, truncated, info
-
-    return _Env()
+    return CarRacingEnv(steps, lap_fraction)
 
 
 @dataclass(frozen=True)
-class CarRacingScenario:
-    """The car racing scenario: env factory, tutor, greedy evaluation on fixed tracks.
+class CarRacingScenario(Scenario):
+    """The car racing scenario: env factory, greedy evaluation on fixed tracks.
 
     :param eval_tracks: number of evaluation tracks (30 in 5.4.4)
     :param eval_seed: the first evaluation track's seed; tracks are eval_seed, eval_seed + 1, ...
     :param eval_steps: step limit of an evaluation episode
     :param lap_fraction: an episode ends once this fraction of the tiles is visited
-    :param tutor: the tutor's parameters (:class:`CarTutor`)
     """
 
     eval_tracks: int = 30
     eval_seed: int = 1_000_000
     eval_steps: int = 1000
     lap_fraction: float = 0.95
-    tutor: dict | None = None
 
-    def make_deep_env(self, steps: int):
-        return make_env(steps, self.lap_fraction)
+    @property
+    def deep(self) -> bool:
+        return True
 
-    def make_tutor(self, K=None, **kwargs) -> CarTutor:
-        return CarTutor(**{**(self.tutor or {}), **kwargs})
+    @classmethod
+    def from_config(cls, cfg: dict) -> CarRacingScenario:
+        real(cfg, "env.lap_fraction", 0.0, 1.0, lo_open=True)
+        integer(cfg, "env.eval_tracks", 1)
+        integer(cfg, "env.eval_seed", 0)
+        integer(cfg, "env.eval_steps", 1)
+        tutor = TutorSpec.from_config(cfg.get("tutor"))
+        if tutor is not None and tutor.is_target(make_tutor):
+            for k in CAR_TUTOR_KEYS:
+                real(cfg, f"tutor.{k}", 0.0)
+            grey = get(cfg, "tutor.road_grey")
+            if not (is_matrix(grey, 1, 2) and 0 <= grey[0] <= grey[1] <= 255):
+                raise ConfigError(
+                    "tutor.road_grey", grey, "[low, high] grey levels within [0, 255]"
+                )
+        e = cfg["env"]
+        return cls(
+            eval_tracks=int(e["eval_tracks"]),
+            eval_seed=int(e["eval_seed"]),
+            eval_steps=int(e["eval_steps"]),
+            lap_fraction=float(e["lap_fraction"]),
+        )
+
+    def check_agent(self, cfg: dict) -> None:
+        algo = cfg["algo"]
+        if "policy" in algo and algo["policy"] != "cnn":
+            raise ConfigError("algo.policy", algo["policy"], "cnn: the agent sees pixels")
+
+    def make_deep_env(self, steps: int) -> CarRacingEnv:
+        return CarRacingEnv(steps, self.lap_fraction)
+
+    def evaluation_steps(self, steps: int) -> int:
+        return self.eval_steps
 
     def track_seeds(self) -> list[int]:
         return [self.eval_seed + i for i in range(self.eval_tracks)]
 
-    def evaluate_deep(self, model, env, steps: int, seed: int, policy=None):
-        """Greedy returns on the fixed evaluation tracks (``seed`` is unused: the tracks are the
-        same for every run). Returns the control metrics and a (tracks, 3) array of (track seed,
+    def traj_shape(self, steps: int) -> tuple[int, int]:
+        return (self.eval_tracks, 3)
+
+    def evaluate(self, act, env, steps: int, seed: int):
+        """Returns of ``act`` on the fixed evaluation tracks (``seed`` is unused: the tracks are
+        the same for every run). The control metrics and a (tracks, 3) array of (track seed,
         return, steps)."""
         rows = []
         for track in self.track_seeds():
-            ret, n = evaluate_track(env, model, track, self.eval_steps, policy)
+            ret, n = evaluate_track(env, act, track, self.eval_steps)
             rows.append((track, ret, n))
         traj = np.array(rows, dtype=float)
         return {"k_s": None, "e_s": None, "J_greedy": float(traj[:, 1].mean())}, traj
 
+    def records(self, session: int, result: dict) -> dict:
+        """``tracks.csv``: the return and length on each evaluation track."""
+        traj = result["traj"]
+        tracks = pd.DataFrame(
+            {
+                "session": session,
+                "track": np.arange(traj.shape[0]),
+                "seed": traj[:, 0].astype(np.int64),
+                "return": traj[:, 1],
+                "length": traj[:, 2].astype(np.int64),
+            }
+        )
+        return {"tracks.csv": tracks}
 
-def evaluate_track(env, model, track: int, steps: int, policy=None) -> tuple[float, int]:
-    """Return and length of one episode on track ``track``: the greedy model, or ``policy``
-    (obs -> action) when given."""
+
+def evaluate_track(env, act, track: int, steps: int) -> tuple[float, int]:
+    """Return and length of one episode of ``act`` (obs -> action) on track ``track``."""
     obs, _ = env.reset(seed=track)
     ret, n = 0.0, 0
-    act = actor(model, policy)
     while n < steps:
         obs, r, terminated, truncated, _ = env.step(act(obs))
         ret += float(r)

@@ -1,9 +1,9 @@
 """The herding problem of thesis Sections 3.4 and 5.4.1: herders steer targets into a goal region.
 
 This module holds the gymnasium environment ``ctrl_bench/Herding-v0`` (target dynamics
-(3.10)-(3.16), kinematic herders (3.17), reward (3.18)-(3.21)) and the Lyapunov tutor of
-(5.11)-(5.15). The tabular view of 3.4 (grids of states and actions) and the runner wiring come
-next (see the README's status).
+(3.10)-(3.16), kinematic herders (3.17), reward (3.18)-(3.21)), the Lyapunov tutor of
+(5.11)-(5.15), the tabular view of 3.4 (grids of states and actions) and the scenario that
+runs the tabular agents on it.
 """
 
 from __future__ import annotations
@@ -14,6 +14,10 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
+from ctrl_bench import metrics, records
+from ctrl_bench.checks import ConfigError, get, integer, is_matrix, real
+from ctrl_bench.scenarios.base import Scenario, TutorSpec, check_finite, raw
 
 ENV_ID = "ctrl_bench/Herding-v0"  # registered by ``import ctrl_bench``
 
@@ -303,8 +307,20 @@ class HerdingGrid:
         return i_s * self.n_headings + i_h
 
 
+def lyapunov_tutor(K, rho_er: float = 1.0, dt: float = 0.05, v_h_max: float = 14.0):
+    """The Lyapunov tutor from its config keys: ``K`` holds its gain k of (5.14); the herding
+    scenario passes its env's ``dt`` and ``v_h_max``."""
+    k = float(K[0]) if isinstance(K, (list, tuple)) else float(K)
+    return LyapunovTutor(k=k, rho_er=float(rho_er), dt=float(dt), v_h_max=float(v_h_max))
+
+
+HERDING_POSITIVE = ("dt", "mu", "rho_t", "redraw_every", "v_t_max", "v_h_max", "rho_g")
+HERDING_NONNEG = ("beta_max", "target_radius", "herder_radius", "k1", "k2", "k3", "k_bar", "k")
+HERDING_GRID = ("n_dist", "n_angle", "n_speed", "n_action_speeds", "n_headings")
+
+
 @dataclass(frozen=True)
-class Herding:
+class Herding(Scenario):
     """The herding scenario for the tabular agents: env settings, grid, tutor and the loop.
 
     :param env: keyword arguments of :class:`HerdingEnv`
@@ -314,14 +330,85 @@ class Herding:
     env: dict
     grid: HerdingGrid
 
+    extra_episode_columns = ("settling_time",)  # the time the target needed to reach G
+
+    @property
+    def tabular(self) -> bool:
+        return True
+
+    @classmethod
+    def from_config(cls, cfg: dict) -> Herding:
+        for key in HERDING_POSITIVE:
+            real(cfg, f"env.{key}", 0.0, lo_open=True)
+        for key in HERDING_NONNEG:
+            real(cfg, f"env.{key}", 0.0)
+        real(cfg, "env.grid.rho_hat", 0.0, lo_open=True)
+        for key in HERDING_GRID:
+            integer(cfg, f"env.grid.{key}", 1)
+        tutor = TutorSpec.from_config(cfg.get("tutor"))
+        if tutor is not None and tutor.is_target(lyapunov_tutor):
+            real(cfg, "tutor.rho_er", 0.0, lo_open=True)
+            K = get(cfg, "tutor.K")
+            if not (is_matrix(K, 1, 1) and K[0] > 1):
+                raise ConfigError("tutor.K", K, "[k] with k > 1 (5.14)")
+        e = cfg["env"]
+        env = {k: float(e[k]) for k in HERDING_POSITIVE + HERDING_NONNEG}
+        g = e["grid"]
+        grid = HerdingGrid(
+            rho_hat=float(g["rho_hat"]),
+            v_t_max=env["v_t_max"],
+            v_h_max=env["v_h_max"],
+            **{k: int(g[k]) for k in HERDING_GRID},
+        )
+        return cls(env=env, grid=grid)
+
     def make_env(self, steps: int):
         return gym.wrappers.TimeLimit(HerdingEnv(**self.env), max_episode_steps=steps)
 
-    @staticmethod
-    def make_tutor(K, rho_er: float = 1.0, dt: float = 0.05, v_h_max: float = 14.0):
-        """The Lyapunov tutor; ``K`` holds its gain k of (5.14)."""
-        k = float(K[0]) if isinstance(K, (list, tuple)) else float(K)
-        return LyapunovTutor(k=k, rho_er=rho_er, dt=dt, v_h_max=v_h_max)
+    def make_tutor(self, tutor: TutorSpec):
+        """The tutor, given the env's time step and herder speed cap where it takes them."""
+        import inspect
+
+        from ctrl_bench.checks import import_object
+
+        try:
+            params = inspect.signature(import_object(tutor.target)).parameters
+        except (ImportError, TypeError, ValueError):
+            return tutor.build()
+        context = {k: self.env[k] for k in ("dt", "v_h_max") if k in params}
+        context = {k: v for k, v in context.items() if k not in dict(tutor.kwargs)}
+        return tutor.build(**context)
+
+    def run_tabular(self, spec, session, seed, progress=None) -> dict:
+        """Tabular agents on the herding env (Sections 3.4, 5.4.1), through gymnasium."""
+        agent_seed, env_seed = seed.spawn(2)
+        rng = np.random.default_rng(agent_seed)
+        env = self.make_env(spec.steps)
+        env.reset(seed=int(env_seed.generate_state(1)[0]))
+        tutor = self.make_tutor(spec.tutor) if spec.tutor else None
+        grid = self.grid
+        Q = np.zeros((grid.n_states + 1, grid.n_actions))  # + the all-zero row, Q0 = 0
+        agent = spec.agent.params()
+        out = records.empty(spec.episodes, extra=1)
+        first = np.zeros((spec.steps + 1, 3))  # the first training episode (Figure 5.4)
+        for start in range(0, spec.episodes, 5):
+            n = min(5, spec.episodes - start)
+            if start == 0:
+                bad = run_episodes(env, Q, 1, agent, grid, tutor, rng, out[:1], first)
+                if bad < 0 and n > 1:
+                    bad = run_episodes(env, Q, n - 1, agent, grid, tutor, rng, out[1:n])
+                    bad = bad + 1 if bad >= 0 else bad
+            else:
+                bad = run_episodes(env, Q, n, agent, grid, tutor, rng, out[start : start + n])
+            check_finite(bad, session, start, out)
+            if progress is not None:
+                progress(session, n)
+        traj = np.zeros((spec.steps + 1, 3))
+        ev = np.zeros((1, out.shape[1]))
+        run_episodes(env, Q, 1, agent.evaluation(), grid, tutor, rng, ev, traj)
+        dist = traj[~np.isnan(traj[:, 2]), 2]  # the target's distance from the goal
+        control = metrics.control_metrics(dist, self.env.get("rho_g", 5.0), float(ev[0, 0]))
+        return raw(session, out, traj, control, first)
 
 
 def run_episodes(env, Q, n_episodes, agent, grid: HerdingGrid, tutor, rng, out, traj=None):
@@ -378,9 +465,10 @@ def run_episodes(env, Q, n_episodes, agent, grid: HerdingGrid, tutor, rng, out, 
             if traj is not None:
                 traj[k] = np.hypot(*x_h), np.hypot(*x_t), np.hypot(*x_t)
             s = -1 if s2 == zero_row else s2
-        out[e, :3] = ret, k, float(terminated)
-        out[e, 3 : 3 + tab.N_SOURCES] = counts
-        out[e, 3 + tab.N_SOURCES] = settle
+        out[e, records.RETURN], out[e, records.LENGTH] = ret, k
+        out[e, records.GOAL] = float(terminated)
+        out[e, records.SOURCES : records.N_OUT] = counts
+        out[e, records.N_OUT] = settle  # extra_episode_columns: settling_time
         if not (finite and math.isfinite(ret)):
             return e
     return -1

@@ -12,9 +12,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
 
-from ctrl_bench.scenarios import ReplayableReset, actor
+from ctrl_bench.checks import ConfigError, get, is_matrix, real
+from ctrl_bench.scenarios import ReplayableReset
+from ctrl_bench.scenarios.base import Scenario, TutorSpec
 
 # LunarLander-v3's actions. Its "left orientation engine" (1) pushes the lander towards -x and
 # its "right orientation engine" (3) towards +x (checked in the tests).
@@ -74,54 +77,43 @@ def landed(env) -> bool:
 
 
 @dataclass(frozen=True)
-class Lunar:
-    """The lunar lander scenario: env factory, tutor, goal, greedy evaluation."""
+class Lunar(Scenario):
+    """The lunar lander: the deep agents' env, the goal condition, the greedy evaluation.
+
+    :param goal_return: the goal condition of an episode: a return of at least this (3.3.2)
+    """
 
     goal_return: float = GOAL_RETURN
 
-    def make_deep_env(self, steps: int):
-        """LunarLander-v3 (episodes end at N steps, on landing or crash) with ``info["goal"]``:
-        a return of at least ``goal_return`` (Section 3.3.2)."""
-        import gymnasium as gym
+    @property
+    def deep(self) -> bool:
+        return True
 
-        goal_return = self.goal_return
+    @classmethod
+    def from_config(cls, cfg: dict) -> Lunar:
+        real(cfg, "env.goal_return")
+        tutor = TutorSpec.from_config(cfg.get("tutor"))
+        if tutor is not None and tutor.is_target(LunarTutor):
+            real(cfg, "tutor.T", 0.0, lo_open=True)
+            real(cfg, "tutor.m", 0.0, lo_open=True)
+            K = get(cfg, "tutor.K")
+            if not is_matrix(K, 2, 4):
+                raise ConfigError("tutor.K", K, "a 2 x 4 matrix of finite numbers [[...], [...]]")
+        return cls(goal_return=float(cfg["env"]["goal_return"]))
 
-        # rng_state: the ground and the initial push come from the env's np_random alone (each
-        # reset builds a new Box2D world), so a checkpoint at an episode start replays its reset
-        class _Env(ReplayableReset, gym.Wrapper):
-            def __init__(self):
-                super().__init__(gym.make("LunarLander-v3", max_episode_steps=steps))
+    def make_deep_env(self, steps: int) -> LunarEnv:
+        return LunarEnv(steps, self.goal_return)
 
-            def reset(self, *, seed=None, options=None):
-                self._ret = 0.0
-                return super().reset(seed=seed, options=options)
-
-            def step(self, action):
-                obs, r, terminated, truncated, info = self.env.step(action)
-                self._ret += float(r)
-                if terminated or truncated:
-                    info["goal"] = self._ret >= goal_return
-                    info["landed"] = bool(terminated and landed(self.env))
-                return obs, r, terminated, truncated, info
-
-        return _Env()
-
-    @staticmethod
-    def make_tutor(K, T: float = 0.02, m: float = 10.0) -> LunarTutor:
-        return LunarTutor(K, T, m)
-
-    def evaluate_deep(self, model, env, steps: int, seed: int, policy=None):
-        """One greedy rollout: k_s (the landing step), e_s and the trajectory (x, y, distance).
+    def evaluate(self, act, env, steps: int, seed: int):
+        """One rollout of ``act``: k_s (the landing step), e_s and the trajectory (x, y, distance).
 
         e_s is the distance from the pad centre where the rollout ends: at the landing when
         the lander lands (the episode ends there), else after N steps or the crash.
-        ``policy`` (obs -> action) replaces the model, e.g. for the tutor alone.
         """
         obs, _ = env.reset(seed=seed)
         traj = np.full((steps + 1, 3), np.nan)
         traj[0, :2] = obs[0], obs[1]
         ret, k_s, k = 0.0, None, 0
-        act = actor(model, policy)
         for k in range(1, steps + 1):
             obs, r, terminated, truncated, info = env.step(act(obs))
             ret += float(r)
@@ -133,6 +125,58 @@ class Lunar:
         traj[:, 2] = np.hypot(traj[:, 0], traj[:, 1])
         e_s = float(math.hypot(obs[0], obs[1]))
         return {"k_s": k_s, "e_s": e_s, "J_greedy": ret}, traj
+
+
+class LunarEnv(ReplayableReset, gym.Wrapper):
+    """LunarLander-v3 as the agents see it, with the thesis's goal condition (3.3.2, 5.4.3).
+
+    ## Action space
+
+    | | meaning |
+    |---|---|
+    | `Discrete(4)` | 0 none, 1 left orientation engine (pushes -x), 2 main engine, 3 right (+x) |
+
+    ## Observation space
+
+    gymnasium's own `Box((8,), float32)`: x, y, v_x, v_y, angle, angular velocity, left and
+    right leg contact; (x, y) = (0, 0) is the centre of the pad.
+
+    ## Rewards
+
+    gymnasium's own (shaping for distance, speed and tilt, -0.3 per frame of the main engine,
+    -0.03 of a side one, +10 per leg contact, -100 crash, +100 rest).
+
+    ## Starting state
+
+    gymnasium's: the lander at the top centre with a random push, over random ground; both
+    drawn from the env's ``np_random`` alone, so a checkpoint at an episode start can replay
+    the reset (``rng_state``).
+
+    ## Episode end
+
+    Terminated on landing at rest or on a crash, truncated after ``steps`` steps. At the last
+    step ``info["goal"]`` (a return of at least ``goal_return``) and ``info["landed"]`` (at
+    rest on both legs, not crashed).
+
+    :param steps: N, the step limit
+    :param goal_return: the goal condition's return
+    """
+
+    def __init__(self, steps: int, goal_return: float = GOAL_RETURN):
+        super().__init__(gym.make("LunarLander-v3", max_episode_steps=steps))
+        self.goal_return = float(goal_return)
+
+    def reset(self, *, seed=None, options=None):
+        self._ret = 0.0
+        return super().reset(seed=seed, options=options)
+
+    def step(self, action):
+        obs, r, terminated, truncated, info = self.env.step(action)
+        self._ret += float(r)
+        if terminated or truncated:
+            info["goal"] = self._ret >= self.goal_return
+            info["landed"] = bool(terminated and landed(self.env))
+        return obs, r, terminated, truncated, info
 
 
 def rollout(env, policy, seed: int, velocity=None, steps: int = 1000):

@@ -23,12 +23,16 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import gymnasium as gym
 import numpy as np
 from numba import njit
 
-from ctrl_bench import design
+from ctrl_bench import design, metrics
 from ctrl_bench.agents import tabular as tab
-from ctrl_bench.scenarios import ReplayableReset, actor
+from ctrl_bench.checks import ConfigError, choice, get, integer, is_matrix, is_real, real
+from ctrl_bench.records import GOAL, LENGTH, N_OUT, RETURN, SOURCES
+from ctrl_bench.scenarios import ReplayableReset
+from ctrl_bench.scenarios.base import Scenario, TutorSpec, check_finite, raw
 
 # Pendulum-v1's constants (gymnasium/envs/classic_control/pendulum.py); the thesis uses its
 # defaults: a rod of l = 1 m, m = 1 kg, I = m l^2 / 3, sampling time 0.05 s.
@@ -170,7 +174,7 @@ def _in_window(k, steps, goal_window):
     return k >= steps - goal_window
 
 
-OUT_COLUMNS = 3 + tab.N_SOURCES  # return, length, goal, then a step count per action source
+OUT_COLUMNS = N_OUT  # ctrl_bench.records.OUT: return, length, goal, a step count per source
 
 
 @njit(cache=True)
@@ -217,14 +221,14 @@ def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
                 traj[k + 1, 1] = nx2
             x1 = nx1
             x2 = nx2
-        out[e, 0] = ret
-        out[e, 1] = steps
-        out[e, 2] = goal
-        out[e, 3 + tab.SRC_GREEDY] = n_greedy
-        out[e, 3 + tab.SRC_RANDOM] = n_random
-        out[e, 3 + tab.SRC_TUTOR] = n_tutor
-        out[e, 3 + tab.SRC_TUTOR_RANDOM] = n_tutor_random
-        out[e, 3 + tab.SRC_EXPLOIT] = steps - n_greedy - n_random - n_tutor - n_tutor_random
+        out[e, RETURN] = ret
+        out[e, LENGTH] = steps
+        out[e, GOAL] = goal
+        out[e, SOURCES + tab.SRC_GREEDY] = n_greedy
+        out[e, SOURCES + tab.SRC_RANDOM] = n_random
+        out[e, SOURCES + tab.SRC_TUTOR] = n_tutor
+        out[e, SOURCES + tab.SRC_TUTOR_RANDOM] = n_tutor_random
+        out[e, SOURCES + tab.SRC_EXPLOIT] = steps - n_greedy - n_random - n_tutor - n_tutor_random
         if not (finite and np.isfinite(ret)):
             return e
     return -1
@@ -259,7 +263,7 @@ def run_episodes_gym(env, Q, n_episodes, steps, agent, p, rng, out, traj):
         if traj.shape[0] > 0:
             traj[0] = x1, x2
         ret, finite = 0.0, True
-        out[e, 3:] = 0.0
+        out[e, SOURCES:] = 0.0
         for k in range(steps):
             a, src = _select(Q[s], x1, x2, agent, p, rng)
             u = float(p.actions[a])
@@ -269,19 +273,19 @@ def run_episodes_gym(env, Q, n_episodes, steps, agent, p, rng, out, traj):
             r, s, v = transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p)
             ret += r
             finite = finite and math.isfinite(v)
-            out[e, 3 + src] += 1.0
+            out[e, SOURCES + src] += 1.0
             if _in_window(k + 1, steps, p.goal_window) and math.hypot(nx1, nx2) >= p.goal_radius:
                 goal = False
             if traj.shape[0] > 0:
                 traj[k + 1] = nx1, nx2
             x1, x2 = nx1, nx2
-        out[e, :3] = ret, steps, goal
+        out[e, RETURN], out[e, LENGTH], out[e, GOAL] = ret, steps, goal
         if not (finite and math.isfinite(ret)):
             return e
     return -1
 
 
-# --- the tutor and the scenario object ---------------------------------------------------------
+# --- the tutor ---------------------------------------------------------------------------------
 
 
 class PolePlacementTutor:
@@ -290,29 +294,47 @@ class PolePlacementTutor:
     K comes from pole placement on the linearised model around the upright position; the thesis
     prints the resulting gain, K = [5.83, 1.83], and we use it as given (its printed A matrix
     looks garbled). Like stable-baselines3's ``predict``, calling it maps an observation to an
-    action: here the tabular state ``x = [theta, theta_dot]`` to an index into ``actions``.
+    action index into ``actions``: the tabular state ``x = [theta, theta_dot]``, or the deep
+    agents' observation ``[cos theta, sin theta, theta_dot]`` (theta recovered by atan2).
 
     :param K: state-feedback gain (2 values)
-    :param actions: the discrete torques U the output is projected onto, eq. (5.16)
+    :param actions: the discrete torques U the output is projected onto, eq. (5.16); by default
+        the 25 torques of Section 3.3.1
     """
 
-    def __init__(self, K, actions: np.ndarray):
+    def __init__(self, K, actions=None):
         self.K = np.asarray(K, dtype=np.float64)
         if self.K.shape != (2,):
             raise ValueError(f"pendulum tutor gain K must have 2 entries, got {list(K)}")
-        self.actions = np.asarray(actions, dtype=np.float64)
+        self.actions = np.asarray(action_grid() if actions is None else actions, np.float64)
 
-    def control(self, x) -> float:
+    @staticmethod
+    def state(obs) -> tuple[float, float]:
+        """x = (theta, theta_dot) from either view of the pendulum."""
+        if len(obs) == 3:
+            return math.atan2(float(obs[1]), float(obs[0])), float(obs[2])
+        return float(obs[0]), float(obs[1])
+
+    def control(self, obs) -> float:
         """The unprojected feedback v = -K x."""
-        return float(-(self.K @ np.asarray(x, dtype=np.float64)))
+        return float(-(self.K @ np.asarray(self.state(obs), dtype=np.float64)))
 
-    def __call__(self, x) -> int:
-        return int(tutor_index(float(x[0]), float(x[1]), self.K, self.actions))
+    def __call__(self, obs) -> int:
+        x1, x2 = self.state(obs)
+        return int(tutor_index(x1, x2, self.K, self.actions))
+
+
+# --- the scenario -------------------------------------------------------------------------------
+
+PENDULUM_KEYS = ("reward", "prize", "prize_radius", "goal_radius", "goal_window", "x0", "x_max")
 
 
 @dataclass(frozen=True)
-class Pendulum:
-    """The tabular pendulum scenario: grids, reward variant, goal, initial state, metrics.
+class Pendulum(Scenario):
+    """The inverted pendulum: grids, reward variant, goal, initial state, metrics.
+
+    Tabular agents run on the grids of 3.3.1 (engine ``fast`` or ``gym``), deep agents on
+    :class:`PendulumDeepEnv`; both from the fixed initial state ``x0``.
 
     :param reward: "prize" for eq. (3.8) or "gym" for eq. (3.9)
     :param prize: rho_bar of the prize function (5.6)
@@ -331,9 +353,52 @@ class Pendulum:
     x0: tuple[float, float] = (math.pi, 0.0)
     x_max: float = math.hypot(math.pi, MAX_SPEED)
 
+    mpql = True
+
     def __post_init__(self):
         if self.reward not in REWARDS:
             raise ValueError(f"reward={self.reward!r}: allowed {sorted(REWARDS)}")
+
+    @property
+    def tabular(self) -> bool:
+        return True
+
+    @property
+    def deep(self) -> bool:
+        return True
+
+    @classmethod
+    def from_config(cls, cfg: dict) -> Pendulum:
+        choice(cfg, "env.reward", set(REWARDS))
+        real(cfg, "env.prize", 0.0)
+        real(cfg, "env.prize_radius", 0.0, lo_open=True)
+        real(cfg, "env.goal_radius", 0.0, lo_open=True)
+        integer(cfg, "env.goal_window", 0)  # a window longer than N covers the whole episode
+        real(cfg, "env.x_max", 0.0, lo_open=True)
+        x0 = get(cfg, "env.x0")
+        if not (isinstance(x0, (list, tuple)) and len(x0) == 2 and all(map(is_real, x0))):
+            raise ConfigError("env.x0", x0, "a list of 2 finite numbers [theta, theta_dot]")
+        tutor = TutorSpec.from_config(cfg.get("tutor"))
+        if tutor is not None and tutor.is_target(PolePlacementTutor):
+            K = get(cfg, "tutor.K")
+            if not is_matrix(K, 1, 2):
+                raise ConfigError("tutor.K", K, "a list of 2 finite numbers")
+        if cfg["algo"]["name"] == "mpql" and cfg["env"]["reward"] != "gym":
+            raise ConfigError("env.reward", cfg["env"]["reward"], "algo=mpql needs gym, eq. (3.9)")
+        env = {k: cfg["env"][k] for k in PENDULUM_KEYS}
+        env["x0"] = tuple(float(v) for v in env["x0"])
+        return cls(**env)
+
+    def check_tutor(self, tutor, cfg: dict) -> None:
+        """The tabular engines compile the tutor's rule: it must be a gain K of 2 entries."""
+        K = getattr(tutor, "K", None)
+        if cfg["algo"]["name"] in tab.RULES and np.shape(K) != (2,):
+            raise ConfigError(
+                "tutor._target_",
+                cfg["tutor"]["_target_"],
+                "the pendulum's tabular engines compile the tutor v = -K x: give a tutor with "
+                "a gain K of 2 entries (ctrl_bench.scenarios.pendulum.PolePlacementTutor)",
+            )
 
     @property
     def actions(self) -> np.ndarray:
@@ -372,7 +437,7 @@ class Pendulum:
             theta_dot_mid=midpoints(theta_dot_grid()),
             n_theta_dot=theta_dot_grid().size,
             actions=action_grid(),
-            K=tutor.K,
+            K=np.asarray(tutor.K, dtype=np.float64),
             reward=REWARDS[self.reward],
             prize=float(self.prize),
             prize_radius=float(self.prize_radius),
@@ -385,89 +450,139 @@ class Pendulum:
             c_exit=mpql.c_exit if mpql is not None else 0.0,
         )
 
-    def make_tutor(self, K) -> PolePlacementTutor:
-        return PolePlacementTutor(K, self.actions)
-
     @staticmethod
     def make_env(steps: int):
-        import gymnasium as gym
-
+        """gymnasium's own Pendulum-v1, for the ``gym`` engine."""
         return gym.make("Pendulum-v1", max_episode_steps=steps)
+
+    def run_tabular(self, spec, session, seed, progress=None) -> dict:
+        """One session of a tabular agent on the grids of 3.3.1 (engine ``fast`` or ``gym``)."""
+        agent_seed, env_seed = seed.spawn(2)
+        rng = np.random.default_rng(agent_seed)
+        # no tutor (ql, mpql, random never ask one): a zero gain the loops never read
+        tutor = self.make_tutor(spec.tutor) if spec.tutor else PolePlacementTutor([0.0, 0.0])
+        p = self.params(tutor, spec.design, spec.agent.d_bar)
+        Q = np.zeros((self.n_states, p.actions.size))  # Q0 = 0, as CTQL requires (5.1)
+        agent = spec.agent.params()
+        out = np.zeros((spec.episodes, N_OUT))
+
+        if spec.engine == "fast":
+            episodes_fn, chunk = run_episodes_fast, 200
+        else:
+            env = self.make_env(spec.steps)
+            env.reset(seed=int(env_seed.generate_state(1)[0]))
+
+            def episodes_fn(*args):
+                return run_episodes_gym(env, *args)
+
+            chunk = 5
+
+        no_traj = np.zeros((0, 2))
+        for start in range(0, spec.episodes, chunk):
+            n = min(chunk, spec.episodes - start)
+            bad = episodes_fn(Q, n, spec.steps, agent, p, rng, out[start : start + n], no_traj)
+            check_finite(bad, session, start, out)
+            if progress is not None:
+                progress(session, n)
+
+        # Control metrics (Def. 3.2.2) on one rollout of the final policy, no learning: greedy
+        # (3.6) for the learners, the tutor or random actions for the two baselines.
+        traj = np.zeros((spec.steps + 1, 2))
+        ev = np.zeros((1, N_OUT))
+        episodes_fn(Q, 1, spec.steps, agent.evaluation(), p, rng, ev, traj)
+        errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
+        control = metrics.control_metrics(errors, self.goal_radius, float(ev[0, RETURN]))
+        return raw(session, out, np.column_stack([traj, errors]), control)
+
+    def make_deep_env(self, steps: int) -> PendulumDeepEnv:
+        return PendulumDeepEnv(self, steps)
+
+    def evaluate(self, act, env, steps: int, seed: int):
+        """One rollout (greedy (3.6) for a model) from x_0: control metrics and the trajectory
+        (x1, x2, error) = (theta, theta_dot, ||x||)."""
+        obs, _ = env.reset(seed=seed)
+        traj = np.full((steps + 1, 3), np.nan)
+        traj[0, :2] = env.x
+        ret = 0.0
+        for k in range(steps):
+            obs, r, terminated, truncated, _ = env.step(act(obs))
+            ret += r
+            traj[k + 1, :2] = env.x
+            if terminated or truncated:
+                break
+        traj[:, 2] = np.hypot(traj[:, 0], traj[:, 1])
+        return metrics.control_metrics(traj[:, 2], self.goal_radius, ret), traj
 
 
 # --- the deep-agent view: continuous observation, discrete torques ---------------------------
 
 
-def make_deep_env(scenario: Pendulum, steps: int):
-    """Pendulum-v1 as deep agents see it: observation [cos, sin, theta_dot] (gymnasium's),
-    the 25 torques of 3.3.1 as a Discrete action space, the fixed x_0, the scenario's reward
-    computed on x_k as for the tabular agents, and ``info["goal"]`` at the episode's end."""
-    import gymnasium as gym
+class PendulumDeepEnv(ReplayableReset, gym.Wrapper):
+    """Pendulum-v1 as the deep agents see it (Section 5.4.2).
 
-    class _Env(ReplayableReset, gym.Wrapper):  # rng_state: for a checkpoint at an episode start
-        def __init__(self):
-            super().__init__(gym.make("Pendulum-v1", max_episode_steps=steps))
-            self.action_space = gym.spaces.Discrete(action_grid().size)
-            self._actions = action_grid()
-            self._p = scenario.params(PolePlacementTutor([0.0, 0.0], self._actions))
+    ## Action space
 
-        def _x(self):
-            th, thd = self.env.unwrapped.state
-            return float(angle_normalize(th)), float(thd)
+    | | shape | meaning |
+    |---|---|---|
+    | `Discrete(25)` | | index into the 25 torques of Section 3.3.1, [-2, 2] N m |
 
-        def reset(self, *, seed=None, options=None):
-            super().reset(seed=seed, options=options)  # its random start is replaced by x_0
-            base = self.env.unwrapped
-            base.state = np.array(scenario.x0, dtype=np.float64)  # fixed x_0
-            self._k = 0
-            self.x = self._x()
-            self._goal = not (
-                _in_window(0, steps, scenario.goal_window)
-                and math.hypot(*self.x) >= scenario.goal_radius
-            )
-            return base._get_obs(), {}
+    ## Observation space
 
-        def step(self, action):
-            u = float(self._actions[int(action)])
-            obs, _, terminated, truncated, info = self.env.step(np.array([u], dtype=np.float64))
-            x_prev, self.x = self.x, self._x()
-            p = self._p
-            r = reward(p.reward, *x_prev, *self.x, u, p.prize, p.prize_radius)
-            self._k += 1
-            outside = math.hypot(*self.x) >= scenario.goal_radius
-            if _in_window(self._k, steps, scenario.goal_window) and outside:
-                self._goal = False
-            if terminated or truncated:
-                info["goal"] = self._goal
-            return obs, float(r), terminated, truncated, info
+    gymnasium's own: `Box([-1, -1, -8], [1, 1, 8], (3,), float32)`,
+    `[cos theta, sin theta, theta_dot]`, theta = 0 upright.
 
-    return _Env()
+    ## Rewards
 
+    The scenario's reward computed on the physical state x_k = (theta wrapped to [-pi, pi),
+    theta_dot), as for the tabular agents: (3.8) with the prize (5.6), or (3.9).
 
-class ObservationTutor:
-    """The pole-placement tutor on the deep agents' observation [cos, sin, theta_dot]."""
+    ## Starting state
 
-    def __init__(self, tutor: PolePlacementTutor):
-        self.tutor = tutor
+    The scenario's fixed x_0 (hanging down at rest by default) replaces gymnasium's random one.
 
-    def __call__(self, obs) -> int:
-        return self.tutor([math.atan2(float(obs[1]), float(obs[0])), float(obs[2])])
+    ## Episode end
 
+    Truncated after ``steps`` steps (never terminated). ``info["goal"]`` at the last step: the
+    goal condition, ||x_k|| < goal_radius on every step of the window [N - N_hat, N].
+    ``x`` is the current physical state (for the evaluation's trajectory).
 
-def evaluate_deep(scenario: Pendulum, model, env, steps: int, seed: int):
-    """One greedy rollout (3.6) from x_0: control metrics and the trajectory (x1, x2, error)."""
-    from ctrl_bench import metrics
+    :param scenario: the pendulum's settings
+    :param steps: N, the episode length
+    """
 
-    obs, _ = env.reset(seed=seed)
-    traj = np.full((steps + 1, 3), np.nan)
-    traj[0, :2] = env.x
-    ret = 0.0
-    act = actor(model)
-    for k in range(steps):
-        obs, r, terminated, truncated, _ = env.step(act(obs))
-        ret += r
-        traj[k + 1, :2] = env.x
+    def __init__(self, scenario: Pendulum, steps: int):
+        super().__init__(gym.make("Pendulum-v1", max_episode_steps=steps))
+        self.scenario, self.steps = scenario, int(steps)
+        self.action_space = gym.spaces.Discrete(action_grid().size)
+        self._actions = action_grid()
+        self._p = scenario.params(PolePlacementTutor([0.0, 0.0], self._actions))
+
+    def _x(self):
+        th, thd = self.env.unwrapped.state
+        return float(angle_normalize(th)), float(thd)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed, options=options)  # its random start is replaced by x_0
+        base = self.env.unwrapped
+        base.state = np.array(self.scenario.x0, dtype=np.float64)  # fixed x_0
+        self._k = 0
+        self.x = self._x()
+        sc = self.scenario
+        self._goal = not (
+            _in_window(0, self.steps, sc.goal_window) and math.hypot(*self.x) >= sc.goal_radius
+        )
+        return base._get_obs(), {}
+
+    def step(self, action):
+        u = float(self._actions[int(action)])
+        obs, _, terminated, truncated, info = self.env.step(np.array([u], dtype=np.float64))
+        x_prev, self.x = self.x, self._x()
+        p, sc = self._p, self.scenario
+        r = reward(p.reward, *x_prev, *self.x, u, p.prize, p.prize_radius)
+        self._k += 1
+        outside = math.hypot(*self.x) >= sc.goal_radius
+        if _in_window(self._k, self.steps, sc.goal_window) and outside:
+            self._goal = False
         if terminated or truncated:
-            break
-    traj[:, 2] = np.hypot(traj[:, 0], traj[:, 1])
-    return metrics.control_metrics(traj[:, 2], scenario.goal_radius, ret), traj
+            info["goal"] = self._goal
+        return obs, float(r), terminated, truncated, info

@@ -1,0 +1,131 @@
+"""The Scenario interface: what a problem gives the runner, and nothing the runner must know.
+
+A scenario is chosen by the ``_target_`` of its ``conf/env/*.yaml`` (a class, imported by name);
+:meth:`Scenario.from_config` validates the scenario's own keys (``env.*``, and ``tutor.*`` where
+it knows its tutor) and returns the instance, a frozen dataclass of typed values. The runner then
+calls only the methods below, so a new problem is one module and its yaml files:
+
+- tabular agents (``ql``, ``ctql``, ``pctql``, ``mpql``, ``tutor``, ``random``): the scenario
+  owns the whole session loop, :meth:`Scenario.run_tabular` (it may compile it with numba);
+- deep agents (``dqn``, ``ctdqn``): the runner trains stable-baselines3 on
+  :meth:`Scenario.make_deep_env` (a gymnasium env that reports ``info["goal"]`` at an episode's
+  end) and takes the control metrics from :meth:`Scenario.evaluate`;
+- ``tutor`` and ``random`` on a scenario without a tabular view run on the deep env too;
+- the per-run files a session adds (``greedy.csv``, ``tracks.csv``, ...): :meth:`records`.
+
+The tutor is not the scenario's: it is a plug-in, ``tutor._target_`` (any importable callable;
+the other ``tutor.*`` keys are its arguments) returning a callable from one observation, as
+the env returns it, to an action (:class:`ctrl_bench.tutors.TutorSpec`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+import pandas as pd
+
+from ctrl_bench import records
+from ctrl_bench.records import check_finite, raw  # noqa: F401 - the scenarios' helpers
+from ctrl_bench.tutors import TutorSpec
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Base class of every scenario; subclasses are frozen dataclasses of typed settings.
+
+    Class attributes say what a scenario runs; methods a scenario does not support raise
+    ``NotImplementedError`` and its :meth:`from_config` refuses the algorithm first.
+    """
+
+    mpql: ClassVar[bool] = False  # has the reward bounds (4.4) of mpQL's design
+    extra_episode_columns: ClassVar[tuple[str, ...]] = ()  # raw columns after records.N_OUT
+
+    @property
+    def tabular(self) -> bool:
+        """Whether tabular agents run here (:meth:`run_tabular`)."""
+        return False
+
+    @property
+    def deep(self) -> bool:
+        """Whether deep agents run here (:meth:`make_deep_env`, :meth:`evaluate`)."""
+        return False
+
+    @classmethod
+    def from_config(cls, cfg: dict) -> Scenario:
+        """Validate the scenario's keys of a composed config (a plain dict); the instance.
+
+        :raises ConfigError: the first key whose value is not allowed
+        """
+        raise NotImplementedError
+
+    def check_agent(self, cfg: dict) -> None:
+        """Refuse an agent setting this scenario cannot run (e.g. an MLP on pixels)."""
+
+    def make_tutor(self, tutor: TutorSpec):
+        """The tutor, built in the session's process."""
+        return tutor.build()
+
+    # --- tabular agents -----------------------------------------------------------------------
+
+    def run_tabular(self, spec, session: int, seed: np.random.SeedSequence, progress=None):
+        """Train one session of a tabular agent; its raw arrays (:func:`raw`)."""
+        raise NotImplementedError
+
+    # --- deep agents (and the tutor or random policy where there is no tabular view) ---------
+
+    def make_deep_env(self, steps: int):
+        """The gymnasium env as the deep agents see it, episodes of at most ``steps`` steps;
+        ``info["goal"]`` at the last step of an episode."""
+        raise NotImplementedError
+
+    def evaluation_steps(self, steps: int) -> int:
+        """The step limit of the greedy rollout."""
+        return steps
+
+    def evaluate(self, act: Callable, env, steps: int, seed: int) -> tuple[dict, np.ndarray]:
+        """Roll ``act`` (obs -> action) out once from a reset with ``seed``: the control metrics
+        {k_s, e_s, J_greedy} and the record :meth:`records` writes (shape :meth:`traj_shape`)."""
+        raise NotImplementedError
+
+    # --- records ------------------------------------------------------------------------------
+
+    def traj_shape(self, steps: int) -> tuple[int, int]:
+        """Shape of a session's greedy record: by default the rollout (N + 1, 3)."""
+        return (steps + 1, 3)
+
+    def records(self, session: int, result: dict) -> dict[str, pd.DataFrame]:
+        """The per-run files of one session beside episodes.csv and control.csv: by default the
+        greedy rollout, ``greedy.csv``, and, when the session kept it, its first training
+        episode, ``first_episode.csv``."""
+        out = {"greedy.csv": records.trajectory_frame(session, result["traj"])}
+        if "first" in result:
+            out["first_episode.csv"] = records.trajectory_frame(session, result["first"])
+        return out
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A Box observation discretised into uniform cells, one ``(low, high, n)`` per dimension;
+    values outside [low, high] fall into the outermost cells.
+
+    :param bounds: per observation dimension, (low, high, number of cells)
+    """
+
+    bounds: tuple[tuple[float, float, int], ...] = field(default_factory=tuple)
+
+    @property
+    def n_states(self) -> int:
+        return int(np.prod([n for _, _, n in self.bounds]))
+
+    def index(self, obs) -> int:
+        """The flat cell index of an observation (row-major over the dimensions)."""
+        s = 0
+        for x, (lo, hi, n) in zip(np.asarray(obs, dtype=np.float64).ravel(), self.bounds,
+                                  strict=True):  # fmt: skip
+            i = int(math.floor((x - lo) / (hi - lo) * n)) if math.isfinite(x) else 0
+            s = s * n + min(max(i, 0), n - 1)
+        return s
