@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint bench reproduce reproduce-deep reproduce-car tables demo clean
+.PHONY: install test lint bench bench-compare reproduce reproduce-deep reproduce-car reproduce-beyond tables demo clean
 
 install: $(STAMP)
 
@@ -27,6 +27,10 @@ bench: install
 	$(BIN)/python bench/bench_ctdqn.py
 	$(BIN)/python bench/bench_carracing.py
 
+# The fast engine and CT-DQN's overhead of this checkout against commit REV, side by side.
+bench-compare: install
+	$(BIN)/python bench/compare_revisions.py $(REV)
+
 # Full-scale Tables 5.1-5.4 (S=10, E=10000, N=400, every row) into results/tabular/, and the
 # Chapter 4 mpQL study (S=10, E=1000, N=1500) into results/mpql/: train, pack, build.
 reproduce: install
@@ -40,10 +44,15 @@ tables: install
 	bash results/build_deep.sh
 	bash results/build_herding.sh
 	bash results/build_carracing.sh
+	bash results/build_beyond.sh
 
 # Tables 5.5-5.8 (DQN / CT-DQN): minutes for the pendulum, hours of CPU for the lander.
 reproduce-deep: install
 	bash results/reproduce_deep.sh
+
+# Beyond the thesis: CartPole-v1 and MountainCar-v0 with their tutors, S = 5 (about 30 minutes).
+reproduce-beyond: install
+	bash results/reproduce_beyond.sh
 
 # Car racing from pixels, Tables 5.9-5.10 (SCALE=full, the default: many CPU-hours, resumable;
 # SCALE=reduced: about an hour).

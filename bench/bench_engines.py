@@ -26,6 +26,7 @@ import numpy as np
 
 from ctrl_bench.runner import RunSpec, TabularAgent, machine, run_session
 from ctrl_bench.scenarios.pendulum import Pendulum
+from ctrl_bench.tutors import TutorSpec
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -36,7 +37,7 @@ def spec(engine: str, episodes: int) -> RunSpec:
         agent=TabularAgent(
             "pctql", alpha=0.8, gamma=0.99, epsilon=0.05, epsilon_c=0.05, omega=0.01
         ),
-        K=(5.83, 1.83),
+        tutor=TutorSpec("ctrl_bench.scenarios.pendulum.PolePlacementTutor", {"K": [5.83, 1.83]}),
         sessions=1,
         episodes=episodes,
         steps=400,

@@ -44,7 +44,8 @@ LABELS = {
     "dqn": "DQN",
     "ctdqn": "CT-DQN",
 }
-ORDER = {"ql": 0, "ctql": 1, "pctql": 2, "tutor": 3, "random": 4, "mpql": 5, "dqn": 6, "ctdqn": 7}
+# the learners first (tabular, then deep), then the two baselines that learn nothing
+ORDER = {"ql": 0, "ctql": 1, "pctql": 2, "mpql": 3, "dqn": 4, "ctdqn": 5, "tutor": 6, "random": 7}
 OMEGA_ALGOS = ("pctql", "ctdqn")  # rows that differ by omega
 
 

@@ -77,7 +77,7 @@ TABLES = {
         "learning_deep",
         "pendulum",
         "gym",
-        ("dqn", "ctdqn"),
+        ("dqn", "ctdqn", "tutor", "random"),
         baseline="dqn",
     ),
     "5.6": TableSpec(
@@ -85,7 +85,7 @@ TABLES = {
         "control_deep",
         "pendulum",
         "gym",
-        ("dqn", "ctdqn"),
+        ("dqn", "ctdqn", "tutor", "random"),
         baseline="dqn",
     ),
     "5.7": TableSpec(
@@ -93,7 +93,7 @@ TABLES = {
         "learning_deep",
         "lunar",
         None,
-        ("dqn", "ctdqn"),
+        ("dqn", "ctdqn", "tutor", "random"),
         baseline="dqn",
     ),
     "5.8": TableSpec(
@@ -101,7 +101,7 @@ TABLES = {
         "control_deep",
         "lunar",
         None,
-        ("dqn", "ctdqn"),
+        ("dqn", "ctdqn", "tutor", "random"),
         baseline="dqn",
     ),
     "5.9": TableSpec(
@@ -109,7 +109,7 @@ TABLES = {
         "learning_car",
         "carracing",
         None,
-        ("dqn", "ctdqn"),
+        ("dqn", "ctdqn", "tutor", "random"),
         baseline="dqn",
     ),
     "5.10": TableSpec(
@@ -117,7 +117,7 @@ TABLES = {
         "control_car",
         "carracing",
         None,
-        ("dqn", "ctdqn"),
+        ("dqn", "ctdqn", "tutor", "random"),
         baseline="dqn",
     ),
 }

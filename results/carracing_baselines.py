@@ -1,50 +1,49 @@
 """The car-racing tutor alone and the random policy on the 30 fixed evaluation tracks.
 
-    python results/carracing_baselines.py [--out results/carracing] [--tracks 30]
+    ctrl-bench run -m env=carracing algo=tutor,random sessions=1 episodes=1 out=runs/deep/baselines
+    python results/carracing_baselines.py --runs runs/deep/baselines [--out results/carracing]
 
-Each policy drives one episode (at most 1000 steps, the agents' evaluation limit) on each
-evaluation track of conf/env/carracing.yaml (seeds 1000000, 1000001, ...); the random policy
-draws uniformly from the 5 actions with a fixed seed. Writes baselines.csv (one line per policy
-and track) and baselines.md (means, stds, Welch's test) with the command, commit and machine.
+The two runs are ordinary CLI runs: each policy drives one training episode (which nothing
+learns from) and then one episode of at most 1000 steps (the agents' evaluation limit) on each
+evaluation track of conf/env/carracing.yaml (seeds 1000000, 1000001, ...), recorded in the
+run's tracks.csv. This script writes baselines.csv (one line per policy and track) and
+baselines.md (means, stds, Welch's test) from them, with the runs' command, commit and machine.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime as dt
-import platform
+import json
 import sys
-import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
+import yaml
 
 from ctrl_bench import io, stats
-from ctrl_bench.runner import git_commit, machine
-from ctrl_bench.scenarios import carracing as cr
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", required=True, help="the folder of the algo=tutor,random sweep")
     ap.add_argument("--out", default="results/carracing")
-    ap.add_argument("--tracks", type=int, default=30)
-    ap.add_argument("--steps", type=int, default=1000)
     args = ap.parse_args()
-    commit, t0 = git_commit(), time.perf_counter()
-    sc = cr.CarRacingScenario(eval_tracks=args.tracks, eval_steps=args.steps)
-    env = sc.make_deep_env(args.steps)
-    rng = np.random.default_rng(0)
-    policies = {
-        "tutor": sc.make_tutor(),
-        "random": lambda obs: int(rng.integers(cr.N_ACTIONS)),
+    rows, prov = [], {}
+    configs = {
+        p.parent: yaml.safe_load(p.read_text()) for p in Path(args.runs).rglob("config.yaml")
     }
-    rows = []
-    for track in sc.track_seeds():
-        for name, policy in policies.items():
-            ret, n = cr.evaluate_track(env, None, track, args.steps, policy)
-            rows.append({"policy": name, "seed": track, "return": ret, "length": n})
-            print(f"track {track}: {name:6s} {ret:8.1f} ({n} steps)", flush=True)
+    for algo in ("tutor", "random"):
+        found = [d for d, c in configs.items() if c["algo"]["name"] == algo]
+        if len(found) != 1 or not (found[0] / "tracks.csv").exists():
+            sys.exit(f"{args.runs}: no finished algo={algo} run (the sweep in this docstring)")
+        run, cfg = found[0], configs[found[0]]
+        tracks = pd.read_csv(run / "tracks.csv")
+        part = tracks[["seed", "return", "length"]].assign(policy=algo)
+        rows += part[["policy", "seed", "return", "length"]].to_dict("records")
+        prov[algo] = json.loads((run / "run.json").read_text())
+    steps = int(cfg["env"]["eval_steps"])
+    n_tracks = int(cfg["env"]["eval_tracks"])
+    first = int(cfg["env"]["eval_seed"])
     df = pd.DataFrame(rows)
     out = Path(args.out)
     io.write_csv(out / "baselines.csv", df)
@@ -53,12 +52,13 @@ def main() -> None:
     mr, sr, _ = stats.mean_std(r)
     p = stats.welch_p(t, r)
     better = int((t.to_numpy() > r.to_numpy()).sum())
-    last = sc.eval_seed + args.tracks - 1
-    m = machine()
+    last = first + n_tracks - 1
+    m, when = prov["tutor"]["machine"], prov["random"]["finished"]
+    commands = "; ".join(f"`{' '.join(p['command'])}`" for p in prov.values())
     text = f"""# Car racing: the tutor alone against the random policy
 
-On the {args.tracks} fixed evaluation tracks (seeds {sc.eval_seed}-{last}),
-one episode of at most {args.steps} steps each; per-track returns in `baselines.csv`.
+On the {n_tracks} fixed evaluation tracks (seeds {first}-{last}),
+one episode of at most {steps} steps each; per-track returns in `baselines.csv`.
 
 | Policy | J (mean ± std over tracks) |
 |---|---|
@@ -66,14 +66,12 @@ one episode of at most {args.steps} steps each; per-track returns in `baselines.
 | Random (uniform over the 5 actions) | {mr:.1f} ± {sr:.1f} |
 
 Welch's t-test, tutor vs random: p = {p:.2g}; the tutor scores higher on {better} of
-{args.tracks} tracks.
+{n_tracks} tracks.
 
-- command: `{" ".join(["python", *sys.argv])}`
-- commit: {commit}
-- machine: {m["cpu"]}, {m["cpu_count"]} cores, {m["platform"]}, python
-  {platform.python_version()}; other experiments ran beside it (the time is not a benchmark)
-- finished: {dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")},
-  {time.perf_counter() - t0:.0f} s
+- runs: {commands}; this table: `{" ".join(["python", *sys.argv])}`
+- commit: {prov["tutor"]["git_commit"]}
+- machine: {m["cpu"]}, {m["cpu_count"]} cores, {m["platform"]}
+- finished: {when}
 """
     io.write_text(out / "baselines.md", text)
     print(text)

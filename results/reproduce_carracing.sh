@@ -27,5 +27,6 @@ case ${SCALE:-full} in
   *) echo "SCALE must be full or reduced" >&2; exit 2 ;;
 esac
 $BIN/python results/pack_runs.py "$RAW" results/deep/runs > /dev/null
-$BIN/python results/carracing_baselines.py --out results/carracing
+$BIN/ctrl-bench run -m env=carracing algo=tutor,random sessions=1 episodes=1 out=$RAW/baselines
+$BIN/python results/carracing_baselines.py --runs $RAW/baselines --out results/carracing
 bash results/build_carracing.sh

@@ -154,7 +154,7 @@ def test_ctdqn_on_a_users_env_and_tutor_from_the_command_line(user_module, tmp_p
     assert len(greedy) == 41 and np.allclose(greedy["error"], greedy["x1"].abs())
     summary = json.loads((out / "run.json").read_text())
     assert summary["spec"]["tutor"]["target"] == "toyenvs.make_tutor"
-    assert dict(summary["spec"]["tutor"]["kwargs"]) == {"gain": 3}
+    assert summary["spec"]["tutor"]["kwargs"] == {"gain": 3}
 
 
 def test_tabular_agents_on_a_users_discrete_env(user_module, tmp_path):
@@ -336,3 +336,17 @@ def test_no_import_circle_among_the_packages_modules():
     for n in sorted(graph):
         if n not in state:
             visit(n, [])
+
+
+def test_a_deep_table_shows_the_tutor_and_random_rows(tmp_path):
+    from ctrl_bench import tables
+
+    deep = ["algo.buffer_size=200", "algo.batch_size=8", "algo.snapshot_episode=1"]
+    for algo in ("dqn", "tutor", "random"):
+        extra = deep if algo == "dqn" else []
+        out = tmp_path / "runs" / algo
+        assert cli.main(["run", "env=lunar", f"algo={algo}", "steps=40", *TINY, *extra,
+                         f"out={out}"]) == 0  # fmt: skip
+    text = tables.render("5.7", tmp_path / "runs")
+    rows = [line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ")]
+    assert rows[1:] == ["DQN", "Tutor alone", "Random"]

@@ -376,7 +376,7 @@ class Herding(Scenario):
         except (ImportError, TypeError, ValueError):
             return tutor.build()
         context = {k: self.env[k] for k in ("dt", "v_h_max") if k in params}
-        context = {k: v for k, v in context.items() if k not in dict(tutor.kwargs)}
+        context = {k: v for k, v in context.items() if k not in tutor.kwargs}
         return tutor.build(**context)
 
     def run_tabular(self, spec, session, seed, progress=None) -> dict:

@@ -12,7 +12,8 @@ nothing heavy, so that listing or configuring tutors costs nothing; import the s
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import copy
+from dataclasses import dataclass, field
 
 from ctrl_bench.checks import ConfigError, import_object
 
@@ -26,11 +27,11 @@ class TutorSpec:
     tutor itself need not be picklable.
 
     :param target: the importable callable that returns the tutor
-    :param kwargs: its keyword arguments, as (name, value) pairs
+    :param kwargs: its keyword arguments (plain values: numbers, strings, lists, mappings)
     """
 
     target: str
-    kwargs: tuple = ()
+    kwargs: dict = field(default_factory=dict)
 
     @classmethod
     def from_config(cls, tutor: dict | None) -> TutorSpec | None:
@@ -43,7 +44,7 @@ class TutorSpec:
                 "tutor._target_", target, "an importable name: package.module.factory"
             )
         args = {k: v for k, v in tutor.items() if k not in TUTOR_LABEL_KEYS}
-        return cls(target, tuple((k, _frozen(v)) for k, v in args.items()))
+        return cls(target, args)
 
     def build(self, **context):
         """Call the factory with the config's arguments and ``context`` (what the scenario
@@ -57,7 +58,7 @@ class TutorSpec:
             raise ConfigError("tutor._target_", self.target, f"cannot import it ({e})") from None
         if not callable(factory):
             raise ConfigError("tutor._target_", self.target, "not a callable")
-        kwargs = {k: _thawed(v) for k, v in self.kwargs}
+        kwargs = copy.deepcopy(self.kwargs)  # a factory may keep or change what it is given
         try:
             tutor = factory(**kwargs, **context)
         except (TypeError, ValueError) as e:
@@ -74,17 +75,3 @@ class TutorSpec:
         """Whether this spec names ``obj`` (a class or function)."""
         name = f"{obj.__module__}.{obj.__qualname__}"
         return self.target.replace(":", ".") == name
-
-
-def _frozen(v):
-    if isinstance(v, dict):
-        return tuple((k, _frozen(x)) for k, x in v.items())
-    if isinstance(v, list):
-        return tuple(_frozen(x) for x in v)
-    return v
-
-
-def _thawed(v):
-    if isinstance(v, tuple):
-        return [_thawed(x) for x in v]
-    return v
