@@ -33,15 +33,20 @@ ALGOS = set(tab.RULES) | DEEP_ALGOS
 def scenario(cfg: dict):
     """The scenario ``env._target_`` names, from its own validation of ``cfg``."""
     target = get(cfg, "env._target_")
+    name = get(cfg, "env.name")
+    if not isinstance(name, str) or not name:
+        raise ConfigError("env.name", name, "the scenario's name, a string")
     try:
         cls = import_object(target)
-    except ImportError as e:
+    except Exception as e:  # noqa: BLE001 - a user's module may fail any way on import
         raise ConfigError("env._target_", target, f"cannot import it ({e})") from None
+    what = "a Scenario class (ctrl_bench.scenarios.base.Scenario) with its own from_config"
     if not (isinstance(cls, type) and callable(getattr(cls, "from_config", None))):
-        raise ConfigError(
-            "env._target_", target, "a Scenario class (ctrl_bench.scenarios.base.Scenario)"
-        )
-    return cls.from_config(cfg)
+        raise ConfigError("env._target_", target, what)
+    try:
+        return cls.from_config(cfg)
+    except NotImplementedError:
+        raise ConfigError("env._target_", target, what) from None
 
 
 def _tutor(cfg: dict, sc):

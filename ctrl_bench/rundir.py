@@ -206,7 +206,8 @@ def fingerprint(config: dict, session: int, seed) -> str:
     records (and ``session``, which only picks which sessions a process runs), the session's
     index and its seed sequence. A hex digest."""
     cfg = with_new_key_defaults(without(config, (*IGNORED_FOR_RESUME, "session")))
-    legacy = LEGACY_TARGETS.get(cfg.get("env", {}).get("name"))
+    name = cfg.get("env", {}).get("name") if isinstance(cfg.get("env"), dict) else None
+    legacy = LEGACY_TARGETS.get(name) if isinstance(name, str) else None
     if legacy is not None:  # a thesis scenario and its own tutor: as before they were named
         named = {"env._target_": legacy[0], "tutor._target_": legacy[1]}
         cfg = without(cfg, [k for k, v in named.items() if _dotted(cfg, k) == v])

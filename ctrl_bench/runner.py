@@ -185,7 +185,8 @@ def run_policy_session(spec: RunSpec, session: int, seed: np.random.SeedSequence
     eval_steps = sc.evaluation_steps(spec.steps)
     eval_env = sc.make_deep_env(eval_steps)
     if spec.agent.rule == tab.TUTOR:
-        act, source = sc.make_tutor(spec.tutor), tab.SRC_TUTOR
+        tutor = sc.make_tutor(spec.tutor)
+        act, source = (lambda obs: int(tutor(obs))), tab.SRC_TUTOR
     else:
         n = int(env.action_space.n)
         act, source = (lambda obs: tab.random_action(n, rng)), tab.SRC_RANDOM

@@ -350,3 +350,57 @@ def test_a_deep_table_shows_the_tutor_and_random_rows(tmp_path):
     text = tables.render("5.7", tmp_path / "runs")
     rows = [line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ")]
     assert rows[1:] == ["DQN", "Tutor alone", "Random"]
+
+
+BAD_TUTORS = textwrap.dedent(
+    """
+    import numpy as np
+
+    def out_of_range():
+        return lambda obs: 5
+
+    def raises_oserror():
+        raise FileNotFoundError("no such gains file")
+
+    def array_action():
+        return lambda obs: np.int64(1)
+    """
+)
+
+
+@pytest.mark.parametrize(
+    "args,key",
+    [
+        (["tutor._target_=badtutors.out_of_range"], "tutor._target_"),
+        (["tutor._target_=badtutors.raises_oserror"], "tutor._target_"),
+        (["tutor._target_=badtutors.no_such"], "tutor._target_"),
+        (["+env.kwargs.max_episode_steps=50"], "env.kwargs.max_episode_steps"),
+        (["env.kwargs=false"], "env.kwargs"),
+        (["checkpoint_every=1"], "checkpoint_every"),
+        (["env._target_=ctrl_bench.scenarios.base.Scenario"], "env._target_"),
+    ],
+)
+def test_a_bad_user_tutor_or_env_setting_is_one_line(args, key, tmp_path, monkeypatch, capsys):
+    (tmp_path / "badtutors.py").write_text(BAD_TUTORS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", "env=gym", "algo=tutor", *args, f"out={tmp_path}/run"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{key}=" in err, err
+
+
+def test_a_tutor_giving_a_numpy_action_runs_alone(tmp_path, monkeypatch):
+    (tmp_path / "badtutors.py").write_text(BAD_TUTORS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    args = ["env=gym", "algo=tutor", "tutor._target_=badtutors.array_action", *TINY]
+    assert cli.main(["run", *args, f"out={tmp_path}/run"]) == 0
+    assert (pd.read_csv(tmp_path / "run" / "episodes.csv")["tutor_share"] == 1.0).all()
+
+
+def test_a_grid_cell_of_an_infinite_value_is_the_outermost():
+    from ctrl_bench.scenarios.base import Grid
+
+    g = Grid(((-1.0, 1.0, 4),))
+    assert [g.index([x]) for x in (-math.inf, -2.0, -0.9, 0.1, 0.99, 5.0, math.inf)] == [
+        0, 0, 0, 2, 3, 3, 3]  # fmt: skip

@@ -126,6 +126,11 @@ class Grid:
         s = 0
         for x, (lo, hi, n) in zip(np.asarray(obs, dtype=np.float64).ravel(), self.bounds,
                                   strict=True):  # fmt: skip
-            i = int(math.floor((x - lo) / (hi - lo) * n)) if math.isfinite(x) else 0
+            if math.isnan(x):
+                i = 0
+            elif math.isinf(x):
+                i = n - 1 if x > 0 else 0
+            else:
+                i = int(math.floor((x - lo) / (hi - lo) * n))
             s = s * n + min(max(i, 0), n - 1)
         return s

@@ -73,9 +73,14 @@ class GymScenario(Scenario):
         env_id = get(cfg, "env.id")
         if not isinstance(env_id, str) or not env_id.strip():
             raise ConfigError("env.id", env_id, "a registered gymnasium id (module:Name-v0 too)")
-        kwargs = get(cfg, "env.kwargs") or {}
+        kwargs = get(cfg, "env.kwargs")
+        kwargs = {} if kwargs is None else kwargs
         if not isinstance(kwargs, dict):
             raise ConfigError("env.kwargs", kwargs, "a mapping of gymnasium.make's arguments")
+        if "max_episode_steps" in kwargs:
+            raise ConfigError(
+                "env.kwargs.max_episode_steps", kwargs["max_episode_steps"], "set env.steps instead"
+            )
         real(cfg, "env.goal_return", optional=True)
         real(cfg, "env.settle_radius", 0.0, lo_open=True, optional=True)
         try:
@@ -106,8 +111,9 @@ class GymScenario(Scenario):
                 and error
                 and all(is_int(i) and 0 <= i < dims for i in error)
             ):
+                where = f"in [0, {dims})" if dims is not None else "of a Box one (this is Discrete)"
                 raise ConfigError(
-                    "env.error", error, f"null, or a list of observation indices in [0, {dims})"
+                    "env.error", error, f"null, or a list of observation indices {where}"
                 )
             error = tuple(int(i) for i in error)
         if cfg.get("steps") is None:  # N: the env's own step limit
@@ -118,6 +124,9 @@ class GymScenario(Scenario):
                     "env.steps", None, f"{env_id} has no step limit of its own: set one"
                 )
             cfg["steps"] = cfg["env"]["steps"] = int(limit)
+        n_states = n_obs or (grid.n_states if grid is not None else 0)
+        if n_states * int(act_space.n) > 10**8:  # 800 MB of Q-table, per session
+            raise ConfigError("env.grid", cfg["env"]["grid"], "at most 1e8 (state, action) cells")
         goal = cfg["env"].get("goal_return")
         radius = cfg["env"].get("settle_radius")
         return cls(
@@ -130,6 +139,33 @@ class GymScenario(Scenario):
             n_actions=int(act_space.n),
             n_obs=n_obs,
         )
+
+    def check_agent(self, cfg: dict) -> None:
+        if cfg.get("checkpoint_every"):  # any env's state may hold more than its np_random
+            raise ConfigError(
+                "checkpoint_every", cfg["checkpoint_every"], "0 on env=gym (no mid-session resume)"
+            )
+
+    def check_tutor(self, tutor, cfg: dict) -> None:
+        """The tutor must give an action of the env's space on its first observation."""
+        env = self.make_env(None)
+        try:
+            obs, _ = env.reset(seed=0)
+            a = tutor(obs)
+        except Exception as e:  # noqa: BLE001 - a user's tutor: whatever it raises, one line
+            raise ConfigError("tutor._target_", cfg["tutor"]["_target_"],
+                              f"calling the tutor failed ({_one_line(e)})") from None  # fmt: skip
+        finally:
+            env.close()
+        try:
+            ok = int(a) == a and 0 <= int(a) < self.n_actions
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ConfigError(
+                "tutor._target_", cfg["tutor"]["_target_"],
+                f"it returned {a!r}, not an action of Discrete({self.n_actions})",
+            )  # fmt: skip
 
     # --- tabular agents -------------------------------------------------------------------
 
@@ -206,7 +242,7 @@ class GymScenario(Scenario):
         self._note(traj, 0, obs)
         ret = 0.0
         for k in range(1, steps + 1):
-            obs, r, terminated, truncated, _ = env.step(act(obs))
+            obs, r, terminated, truncated, _ = env.step(int(act(obs)))
             ret += float(r)
             self._note(traj, k, obs)
             if terminated or truncated:

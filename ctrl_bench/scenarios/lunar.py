@@ -115,7 +115,7 @@ class Lunar(Scenario):
         traj[0, :2] = obs[0], obs[1]
         ret, k_s, k = 0.0, None, 0
         for k in range(1, steps + 1):
-            obs, r, terminated, truncated, info = env.step(act(obs))
+            obs, r, terminated, truncated, info = env.step(int(act(obs)))
             ret += float(r)
             traj[k, :2] = obs[0], obs[1]
             if terminated or truncated:

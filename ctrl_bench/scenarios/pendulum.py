@@ -392,7 +392,7 @@ class Pendulum(Scenario):
     def check_tutor(self, tutor, cfg: dict) -> None:
         """The tabular engines compile the tutor's rule: it must be a gain K of 2 entries."""
         K = getattr(tutor, "K", None)
-        if cfg["algo"]["name"] in tab.RULES and np.shape(K) != (2,):
+        if cfg["algo"]["name"] in ("ctql", "pctql", "tutor") and np.shape(K) != (2,):
             raise ConfigError(
                 "tutor._target_",
                 cfg["tutor"]["_target_"],

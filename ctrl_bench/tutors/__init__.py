@@ -54,14 +54,14 @@ class TutorSpec:
         """
         try:
             factory = import_object(self.target)
-        except ImportError as e:
+        except Exception as e:  # noqa: BLE001 - a user's module may fail any way on import
             raise ConfigError("tutor._target_", self.target, f"cannot import it ({e})") from None
         if not callable(factory):
             raise ConfigError("tutor._target_", self.target, "not a callable")
         kwargs = copy.deepcopy(self.kwargs)  # a factory may keep or change what it is given
         try:
             tutor = factory(**kwargs, **context)
-        except (TypeError, ValueError) as e:
+        except Exception as e:  # noqa: BLE001 - a user's factory: whatever it raises, one line
             message = " ".join(str(e).split())
             raise ConfigError("tutor._target_", self.target, f"building the tutor failed: "
                               f"{type(e).__name__}: {message}") from None  # fmt: skip
