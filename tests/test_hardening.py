@@ -4,6 +4,7 @@ that was finished is lost."""
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -437,7 +438,9 @@ def test_sigterm_stops_every_worker_and_the_rerun_resumes(cli, tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
     line = _one_line(err)
-    assert "interrupted: 1 session saved" in line and "rerun the same command" in line
+    # sessions 0 and 1 run side by side: under load both may finish before the signal lands
+    assert re.search(r"interrupted: [12] sessions? saved", line), line
+    assert "rerun the same command" in line
     time.sleep(0.5)
     assert not [k for k in kids if _alive(k)], "worker processes outlived the run"
     assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
