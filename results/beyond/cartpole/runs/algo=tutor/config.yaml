@@ -1,0 +1,47 @@
+env:
+  _target_: ctrl_bench.scenarios.gym.GymScenario
+  name: gym
+  id: CartPole-v1
+  kwargs: {}
+  steps: 500
+  goal_return: 475.0
+  grid: null
+  error:
+  - 2
+  settle_radius: 0.05
+  dqn:
+    net_arch:
+    - 256
+    - 256
+    learning_rate: 0.0023
+    gamma: 0.99
+    epsilon: 0.04
+    buffer_size: 100000
+    batch_size: 64
+    snapshot_episode: 150
+algo:
+  name: tutor
+  alpha: 0.8
+  gamma: 0.99
+  epsilon: 0.0
+  epsilon_c: 0.0
+tutor:
+  _target_: ctrl_bench.tutors.cartpole.LQRTutor
+  name: cartpole_lqr
+  Q:
+  - 1.0
+  - 1.0
+  - 10.0
+  - 1.0
+  R: 0.1
+omega: 0.1
+sessions: 5
+episodes: 150
+steps: 500
+seed: 0
+engine: fast
+jobs: null
+session: null
+checkpoint_every: 0
+fresh: false
+out: /work/main/runs/beyond/cartpole/algo=tutor
