@@ -262,6 +262,12 @@ def _agents_envs():
     yield "gym tabular", cart.make_env(50)
 
 
+# the checker advises testing env.unwrapped, a symmetric Box (Pendulum-v1's torque), finite
+# bounds: these envs are tested wrapped on purpose, and those spaces are gymnasium's own
+CHECKER_ADVICE = "ignore:.*(different from the unwrapped|symmetric and normalized|probably too)"
+
+
+@pytest.mark.filterwarnings(CHECKER_ADVICE)
 @pytest.mark.parametrize(
     "name,env", list(_agents_envs()), ids=lambda v: v if isinstance(v, str) else ""
 )
