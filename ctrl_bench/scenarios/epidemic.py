@@ -1,0 +1,362 @@
+"""Chapter 6: the network SIQHDR model of the COVID-19 epidemic in Italy and its controls.
+
+Twenty regions, each with susceptible S, undetected infected I, quarantined Q, hospitalised H,
+deceased D and recovered R (eq. 6.7), one step a day, coupled by the daily commuting fluxes
+phi_ij through the free-to-move population (6.8); the mortality rises with the ICU occupancy
+0.1 H_i / T_i^H (6.10). The controls act on the social-distancing parameter rho_i and on the
+fluxes: the regional bang-bang feedback on each region's ICU ratio (6.11), the same rule on the
+national ratio, a national lockdown all year, and no measures. Everything is vectorised over
+Monte Carlo samples (arrays of shape (samples, regions)), drawn by a Latin hypercube per region
+within +-spread of the nominal parameters (Appendix A.2).
+
+The data the thesis does not print (populations, ICU beds, fluxes, the state on 3 May 2020,
+costs) are in ``ctrl_bench/data/epidemic/`` with their source.
+
+This module holds the model, the sampling, the controls and the metrics of Table 6.2; the
+scenario wiring (``env=epidemic``), the table, the figures and a gymnasium env build on it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+
+import numpy as np
+import pandas as pd
+
+# constants of the model (ctrl_bench/data/epidemic/README.md)
+BETA = 0.4  # infection rate, every region
+GAMMA = 0.07  # recovery rate of the undetected infected, every region
+ZETA0 = 0.0168  # mortality of the hospitalised with free ICU beds (6.10)
+ZETAB = 0.0068  # its increase as the ICUs fill (6.10)
+ICU_SHARE = 0.1  # ICU patients = 0.1 H (6.10)
+COMPARTMENTS = ("S", "I", "Q", "H", "D", "R")
+RATES = ("alpha", "psi", "kappa_H", "kappa_Q", "eta_Q", "eta_H")  # sampled, with I0 (A.2)
+PARAMETER_SETS = {"thesis": "", "identified": "_ph2"}  # column suffix in regions.csv
+
+
+@dataclass(frozen=True)
+class Data:
+    """The regions' data: names, N_i, T_i^H, the state on day 0, the two parameter sets, the
+    flux matrix without its diagonal (road plus rail, sea and air), the daily lockdown costs."""
+
+    regions: tuple[str, ...]
+    population: np.ndarray
+    icu_beds: np.ndarray
+    initial: dict  # I0, Q0, H0, R0, D0: arrays (M,)
+    parameters: dict  # set name -> {rho, alpha, ...: arrays (M,)}
+    flux: np.ndarray  # (M, M), zero diagonal
+    cost: np.ndarray  # M euro per day in lockdown
+    extra_cost: np.ndarray  # the authors' second cost term
+
+    @property
+    def M(self) -> int:
+        return len(self.regions)
+
+
+def _csv(name: str) -> pd.DataFrame:
+    with resources.files("ctrl_bench").joinpath(f"data/epidemic/{name}").open() as f:
+        return pd.read_csv(f)
+
+
+@lru_cache(maxsize=1)
+def load_data() -> Data:
+    """The packaged data of the 20 regions."""
+    reg = _csv("regions.csv")
+    names = tuple(reg["region"])
+    flux = np.zeros((len(names), len(names)))
+    for name in ("flux_road.csv", "flux_rail_sea_air.csv"):
+        f = _csv(name).set_index("from")
+        if tuple(f.index) != names or tuple(f.columns) != names:
+            raise ValueError(f"{name}: regions not in the order of regions.csv")
+        flux += f.to_numpy(dtype=float)
+    np.fill_diagonal(flux, 0.0)
+    params = {
+        key: {p: reg[f"{p}{suffix}"].to_numpy(dtype=float) for p in ("rho", *RATES)}
+        for key, suffix in PARAMETER_SETS.items()
+    }
+    return Data(
+        regions=names,
+        population=reg["population"].to_numpy(dtype=float),
+        icu_beds=reg["icu_beds"].to_numpy(dtype=float),
+        initial={k: reg[k].to_numpy(dtype=float) for k in ("I0", "Q0", "H0", "R0", "D0")},
+        parameters=params,
+        flux=flux,
+        cost=reg["lockdown_cost_meur_per_day"].to_numpy(dtype=float),
+        extra_cost=reg["lockdown_extra_cost_meur_per_day"].to_numpy(dtype=float),
+    )
+
+
+# --- parameters: nominal, or a Latin hypercube per region (Appendix A.2) ----------------------
+
+
+def sample_parameters(
+    data: Data, params: str = "thesis", samples: int = 10_000, spread: float = 0.2, seed: int = 0
+) -> dict:
+    """Arrays (samples, M) of rho and the six rates, and I0: each region's own Latin hypercube
+    over (alpha, psi, kappa_H, kappa_Q, eta_Q, eta_H, I0), each uniform within +-spread of its
+    nominal value; ``spread=0`` gives the nominal values, one sample.
+
+    :param params: ``thesis`` (Table 6.1 as printed) or ``identified`` (the authors' set)
+    :param seed: the root seed; region i's hypercube draws from its i-th spawned stream
+    """
+    from scipy.stats import qmc
+
+    nominal = {**data.parameters[params], "I0": data.initial["I0"]}
+    names = (*RATES, "I0")
+    if spread == 0:
+        return {k: v[None, :].copy() for k, v in nominal.items()}
+    out = {k: np.empty((samples, data.M)) for k in names}
+    out["rho"] = np.repeat(nominal["rho"][None, :], samples, axis=0)
+    streams = np.random.SeedSequence(seed).spawn(data.M)
+    for i, stream in enumerate(streams):
+        u = qmc.LatinHypercube(d=len(names), rng=np.random.default_rng(stream)).random(samples)
+        for j, k in enumerate(names):
+            out[k][:, i] = nominal[k][i] * (1.0 + spread * (2.0 * u[:, j] - 1.0))
+    return out
+
+
+# --- the model (6.7)-(6.10) ----------------------------------------------------------------------
+
+
+def initial_state(data: Data, I0: np.ndarray) -> dict:
+    """The state on day 0, arrays (samples, M); S = N - I - Q - H - R - D."""
+    n = I0.shape[0]
+    x = {k: np.repeat(data.initial[f"{k}0"][None, :], n, axis=0) for k in ("Q", "H", "R", "D")}
+    x["I"] = np.asarray(I0, dtype=float).copy()
+    x["S"] = data.population[None, :] - x["I"] - x["Q"] - x["H"] - x["R"] - x["D"]
+    return x
+
+
+def flux_matrix(flux: np.ndarray, locked: np.ndarray | None, factor: float) -> np.ndarray:
+    """Phi of each sample, (samples, M, M): the off-diagonal fluxes, those into or out of a
+    locked-down region multiplied by ``factor`` (once, even between two locked ones), and the
+    diagonal phi_ii = 1 - the rest of row i, so that every row sums to 1.
+
+    :param locked: (samples, M) booleans, or None: no region cuts its fluxes
+    """
+    if locked is None:
+        phi = flux[None, :, :].copy()
+    else:
+        cut = locked[:, :, None] | locked[:, None, :]
+        phi = flux[None, :, :] * np.where(cut, factor, 1.0)
+    idx = np.arange(flux.shape[0])
+    phi[:, idx, idx] = 1.0 - phi.sum(axis=2)
+    return phi
+
+
+def mortality(H: np.ndarray, icu_beds: np.ndarray) -> np.ndarray:
+    """zeta(H_i) of (6.10): ZETA0 + ZETAB min(0.1 H_i / T_i^H, 1)."""
+    return ZETA0 + ZETAB * np.minimum(ICU_SHARE * H / icu_beds, 1.0)
+
+
+def step(x: dict, rho: np.ndarray, phi: np.ndarray, p: dict, icu_beds: np.ndarray) -> dict:
+    """One day of (6.7): the next state from ``x`` (arrays (samples, M)), rho (samples, M),
+    Phi (samples, M, M) and the rates ``p`` (arrays broadcastable to (samples, M))."""
+    S, I, Q, H, D, R = (x[k] for k in COMPARTMENTS)
+    free = np.einsum("nkj,nk->nj", phi, S + I + R)  # N^p_j (6.8)
+    met = np.einsum("nkj,nk->nj", phi, I)  # the infected who meet in j
+    force = BETA * np.einsum("nij,nj->ni", phi, rho * met / free)  # per susceptible of i
+    new = S * force
+    zeta = mortality(H, icu_beds)
+    a, psi, kH, kQ, eQ, eH = (p[k] for k in RATES)
+    return {
+        "S": S - new,  # (6.7a)
+        "I": I + new - (GAMMA + a + psi) * I,  # (6.7b)
+        "Q": Q + a * I - (kH + eQ) * Q + kQ * H,  # (6.7c)
+        "H": H + kH * Q + psi * I - (eH + kQ + zeta) * H,  # (6.7d)
+        "D": D + zeta * H,  # (6.7e)
+        "R": R + GAMMA * I + eQ * Q + eH * H,  # (6.7f)
+    }
+
+
+# --- the controls: tutors from ICU ratios to lockdown decisions -------------------------------
+
+
+class RegionalFeedback:
+    """The bang-bang rule (6.11) with hysteresis and a minimum time, for every region (or, with
+    ``national``, for the country as one region): lock down when the ICU ratio reaches
+    ``c_max``, reopen when it falls below ``c_min``, and reverse a decision only once it has
+    been kept for more than ``min_days`` days. Every region starts locked down (3 May 2020).
+
+    Called with the ICU ratios of one day, (samples, M) (or a single sample's (M,)), it returns
+    the lockdown decisions for the next day, booleans of the same shape; :meth:`reset` starts
+    a new run. The ratio of the national rule is sum(0.1 H) / sum(T^H), which the caller
+    passes as ``icu`` and ``beds`` to :meth:`national_ratio`.
+
+    :param c_max: the ICU ratio that locks a region down (0.20)
+    :param c_min: the ratio below which it reopens (0.05 in the thesis's text)
+    :param min_days: days a decision is kept before it may be reversed (7)
+    :param flux_factor: the fluxes into and out of a locked-down region are multiplied by this
+    :param national: one decision for all regions, on the national ratio
+    """
+
+    cuts_fluxes = True
+
+    def __init__(self, c_max=0.20, c_min=0.05, min_days=7, flux_factor=0.3, national=False):
+        c_max, c_min, min_days = float(c_max), float(c_min), int(min_days)
+        if not 0.0 <= c_min <= c_max:
+            raise ValueError(f"need 0 <= c_min <= c_max, got c_min={c_min}, c_max={c_max}")
+        if min_days < 0:
+            raise ValueError(f"min_days={min_days}: must be >= 0")
+        if not 0.0 <= float(flux_factor) <= 1.0:
+            raise ValueError(f"flux_factor={flux_factor}: must lie in [0, 1]")
+        self.c_max, self.c_min, self.min_days = c_max, c_min, min_days
+        self.flux_factor, self.national = float(flux_factor), bool(national)
+        self.locked = self.days = None
+
+    def reset(self, shape) -> np.ndarray:
+        """Start a run: every region locked down; the decisions in force on day 0."""
+        self.locked = np.ones(shape, dtype=bool)
+        self.days = np.zeros(shape, dtype=np.int64)
+        return self.locked.copy()
+
+    def __call__(self, ratio) -> np.ndarray:
+        ratio = np.asarray(ratio, dtype=float)
+        if self.locked is None or self.locked.shape != ratio.shape:
+            self.reset(ratio.shape)
+        self.days += 1
+        may = self.days > self.min_days
+        lock = ~self.locked & may & (ratio >= self.c_max)
+        reopen = self.locked & may & (ratio < self.c_min)
+        switch = lock | reopen
+        self.locked = self.locked ^ switch
+        self.days[switch] = 0
+        return self.locked.copy()
+
+
+class Always:
+    """A fixed decision all year: every region locked down (``locked=True``: the national
+    lockdown of Figure 6.4, fluxes at their pre-lockdown level) or none (no measures)."""
+
+    def __init__(self, locked: bool):
+        self.value = bool(locked)
+        self.cuts_fluxes = False
+        self.flux_factor = 1.0
+        self.national = False
+
+    def reset(self, shape) -> np.ndarray:
+        return np.full(shape, self.value)
+
+    def __call__(self, ratio) -> np.ndarray:
+        return np.full(np.shape(ratio), self.value)
+
+
+def epidemic_regional(c_max=0.20, c_min=0.05, min_days=7, flux_factor=0.3) -> RegionalFeedback:
+    """The regional feedback (6.11), each region on its own ICU ratio."""
+    return RegionalFeedback(c_max, c_min, min_days, flux_factor, national=False)
+
+
+def epidemic_national(c_max=0.20, c_min=0.05, min_days=7, flux_factor=0.3) -> RegionalFeedback:
+    """The same rule on the national ICU ratio: all regions switch together."""
+    return RegionalFeedback(c_max, c_min, min_days, flux_factor, national=True)
+
+
+def epidemic_lockdown() -> Always:
+    """Every region locked down all year, fluxes at their pre-lockdown level."""
+    return Always(True)
+
+
+def epidemic_open() -> Always:
+    """No measures: every region open all year."""
+    return Always(False)
+
+
+# --- a year of the model, and Table 6.2's metrics ------------------------------------------------
+
+
+@dataclass
+class Year:
+    """What one simulated year leaves: the last state, per-sample metrics, and the per-day,
+    per-region mean and std across samples of each compartment's share of the population
+    (I, Q, ICU = 0.1 H, R, D)."""
+
+    last: dict
+    metrics: pd.DataFrame
+    mean: dict  # name -> (days, M)
+    std: dict
+
+
+def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -> Year:
+    """Run the model ``days`` days (days - 1 steps) under ``tutor``'s decisions.
+
+    Timing: on day t, rho follows the decisions in force (every region locked down on day 0),
+    the fluxes follow the previous day's decisions (pre-lockdown fluxes on day 0), and the
+    decisions for day t + 1 come from day t's ICU ratios. A region in lockdown on day t costs
+    its daily cost on that step (``cost_terms=2`` adds the authors' second cost term).
+
+    :param p: :func:`sample_parameters`' arrays (rho and the rates, (samples, M); I0)
+    """
+    n, M = p["I0"].shape
+    rho_lo = p["rho"]
+    rho_hi = np.minimum(1.0, 3.0 * rho_lo)  # the relaxed value of (6.11)
+    rates = {k: p[k] for k in RATES}
+    x = initial_state(data, p["I0"])
+    beds, pop = data.icu_beds, data.population
+    shape = (n, 1) if getattr(tutor, "national", False) else (n, M)
+    locked = np.broadcast_to(tutor.reset(shape), (n, M))
+    flux_locked = None  # day 0: pre-lockdown fluxes
+    factor = tutor.flux_factor
+    cost = data.cost + (data.extra_cost if cost_terms == 2 else 0.0)
+    total_cost = np.zeros(n)
+    icu_peak_region = ICU_SHARE * x["H"]
+    icu_nat = (ICU_SHARE * x["H"]).sum(axis=1)
+    peak_nat = icu_nat.copy()
+    over = icu_nat > beds.sum()
+    run = over.astype(np.int64)
+    longest = run.copy()
+    shares = ("I", "Q", "ICU", "R", "D")
+    s1 = {k: np.zeros((days, M)) for k in shares}
+    s2 = {k: np.zeros((days, M)) for k in shares}
+
+    def note(t, x):
+        for k in shares:
+            v = (ICU_SHARE * x["H"] if k == "ICU" else x[k]) / pop
+            s1[k][t] = v.mean(axis=0)
+            s2[k][t] = (v * v).mean(axis=0)
+
+    note(0, x)
+    for t in range(days - 1):
+        rho = np.where(locked, rho_lo, rho_hi)
+        phi = flux_matrix(data.flux, flux_locked if tutor.cuts_fluxes else None, factor)
+        total_cost += (locked * cost).sum(axis=1)
+        icu = ICU_SHARE * x["H"]
+        ratio = icu.sum(axis=1, keepdims=True) / beds.sum() if tutor.national else icu / beds
+        decided = np.broadcast_to(tutor(ratio), (n, M))
+        x = step(x, rho, phi, rates, beds)
+        flux_locked, locked = locked, decided
+        icu = ICU_SHARE * x["H"]
+        icu_peak_region = np.maximum(icu_peak_region, icu)
+        icu_nat = icu.sum(axis=1)
+        peak_nat = np.maximum(peak_nat, icu_nat)
+        over = icu_nat > beds.sum()
+        run = np.where(over, run + 1, 0)
+        longest = np.maximum(longest, run)
+        note(t + 1, x)
+    metrics = pd.DataFrame(
+        {
+            "sample": np.arange(n),
+            "total_cases": (x["I"] + x["Q"] + x["H"] + x["R"] + x["D"]).sum(axis=1),
+            "total_deaths": x["D"].sum(axis=1),
+            "max_hospitalized": peak_nat,
+            "days_over_capacity": longest,
+            "regions_over_capacity": (icu_peak_region > beds).sum(axis=1),
+            "economic_cost_meur": total_cost,
+        }
+    )
+    std = {k: np.sqrt(np.maximum(s2[k] - s1[k] ** 2, 0.0)) for k in shares}
+    return Year(last=x, metrics=metrics, mean=s1, std=std)
+
+
+def population_total(x: dict) -> np.ndarray:
+    """S + I + Q + H + D + R over the regions, per sample."""
+    return sum(x[k] for k in COMPARTMENTS).sum(axis=1)
+
+
+def check_rates(p: dict) -> None:
+    """(6.9): gamma + alpha_i + psi_i <= 1 for every sample and region."""
+    worst = float(np.max(GAMMA + p["alpha"] + p["psi"]))
+    if worst > 1.0 + 1e-12 or not math.isfinite(worst):
+        raise ValueError(f"gamma + alpha + psi reaches {worst:g} > 1: (6.9) does not hold")

@@ -1,0 +1,127 @@
+"""The network model of Italy (Chapter 6): conservation, one day by hand, the controls'
+hysteresis and minimum time, the Latin hypercube."""
+
+import numpy as np
+import pytest
+
+from ctrl_bench.scenarios import epidemic as ep
+
+
+@pytest.fixture(scope="module")
+def data():
+    return ep.load_data()
+
+
+def test_the_data_are_the_twenty_regions_with_fluxes_that_leave_room_on_the_diagonal(data):
+    assert data.M == 20 and data.regions[0] == "abruzzo" and data.regions[-1] == "veneto"
+    assert 59e6 < data.population.sum() < 61e6
+    assert (data.icu_beds > 0).all() and np.all(np.diag(data.flux) == 0)
+    phi = ep.flux_matrix(data.flux, None, 0.3)[0]
+    assert np.allclose(phi.sum(axis=1), 1.0) and (np.diag(phi) > 0.9).all()
+
+
+@pytest.mark.parametrize("tutor", ["regional", "national", "lockdown", "open"])
+def test_the_whole_population_is_conserved_every_day(data, tutor):
+    p = ep.sample_parameters(data, "identified", samples=8, spread=0.2, seed=1)
+    make = getattr(ep, f"epidemic_{tutor}")
+    x = ep.initial_state(data, p["I0"])
+    total = ep.population_total(x)
+    ctl = make()
+    locked = np.broadcast_to(ctl.reset((8, 1) if ctl.national else (8, 20)), (8, 20))
+    rho = np.where(locked, p["rho"], np.minimum(1, 3 * p["rho"]))
+    for t in range(60):
+        phi = ep.flux_matrix(data.flux, locked if t % 2 else None, 0.3)  # fluxes on, cut or not
+        x = ep.step(x, rho, phi, {k: p[k] for k in ep.RATES}, data.icu_beds)
+        np.testing.assert_allclose(ep.population_total(x), total, rtol=1e-9)
+        assert all((x[k] >= 0).all() for k in ep.COMPARTMENTS)
+
+
+def test_one_day_by_hand_for_two_regions():
+    flux = np.array([[0.0, 0.1], [0.05, 0.0]])
+    phi = ep.flux_matrix(flux, None, 0.3)[0]
+    assert np.allclose(phi, [[0.9, 0.1], [0.05, 0.95]])
+    x = {"S": np.array([[900.0, 1800.0]]), "I": np.array([[50.0, 100.0]]),
+         "Q": np.array([[20.0, 40.0]]), "H": np.array([[10.0, 30.0]]),
+         "D": np.array([[5.0, 6.0]]), "R": np.array([[15.0, 24.0]])}  # fmt: skip
+    rho = np.array([[0.5, 0.25]])
+    p = {"alpha": np.array([0.1, 0.2]), "psi": np.array([0.02, 0.03]),
+         "kappa_H": np.array([0.01, 0.02]), "kappa_Q": np.array([0.05, 0.04]),
+         "eta_Q": np.array([0.03, 0.01]), "eta_H": np.array([0.06, 0.07])}  # fmt: skip
+    beds = np.array([2.0, 100.0])
+    new = ep.step(x, rho, phi[None], p, beds)
+    # by hand: N^p_j = sum_k phi_kj (S + I + R)_k, then the force on each region's susceptibles
+    sir = [900 + 50 + 15, 1800 + 100 + 24]
+    Np = [0.9 * sir[0] + 0.05 * sir[1], 0.1 * sir[0] + 0.95 * sir[1]]
+    met = [0.9 * 50 + 0.05 * 100, 0.1 * 50 + 0.95 * 100]
+    f0 = 0.4 * (0.5 * 0.9 * met[0] / Np[0] + 0.25 * 0.1 * met[1] / Np[1])
+    f1 = 0.4 * (0.5 * 0.05 * met[0] / Np[0] + 0.25 * 0.95 * met[1] / Np[1])
+    zeta0 = 0.0168 + 0.0068 * min(0.1 * 10 / 2, 1)  # region 0: ICU ratio 0.5
+    zeta1 = 0.0168 + 0.0068 * min(0.1 * 30 / 100, 1)
+    want = {
+        "S": [900 - 900 * f0, 1800 - 1800 * f1],
+        "I": [50 + 900 * f0 - (0.07 + 0.1 + 0.02) * 50,
+              100 + 1800 * f1 - (0.07 + 0.2 + 0.03) * 100],
+        "Q": [20 + 0.1 * 50 - (0.01 + 0.03) * 20 + 0.05 * 10,
+              40 + 0.2 * 100 - (0.02 + 0.01) * 40 + 0.04 * 30],
+        "H": [10 + 0.01 * 20 + 0.02 * 50 - (0.06 + 0.05 + zeta0) * 10,
+              30 + 0.02 * 40 + 0.03 * 100 - (0.07 + 0.04 + zeta1) * 30],
+        "D": [5 + zeta0 * 10, 6 + zeta1 * 30],
+        "R": [15 + 0.07 * 50 + 0.03 * 20 + 0.06 * 10, 24 + 0.07 * 100 + 0.01 * 40 + 0.07 * 30],
+    }  # fmt: skip
+    for k, v in want.items():
+        np.testing.assert_allclose(new[k][0], v, rtol=1e-12, err_msg=k)
+
+
+def test_a_locked_down_regions_fluxes_are_cut_once():
+    flux = np.array([[0.0, 0.1, 0.2], [0.05, 0.0, 0.1], [0.3, 0.1, 0.0]])
+    locked = np.array([[True, True, False]])
+    phi = ep.flux_matrix(flux, locked, 0.3)[0]
+    assert phi[0, 1] == pytest.approx(0.03) and phi[1, 0] == pytest.approx(0.015)  # both locked
+    assert phi[0, 2] == pytest.approx(0.06) and phi[2, 1] == pytest.approx(0.03)
+    np.testing.assert_allclose(phi.sum(axis=1), 1.0)
+
+
+def test_the_bang_bang_rule_has_hysteresis_and_a_minimum_time():
+    ctl = ep.RegionalFeedback(c_max=0.2, c_min=0.05, min_days=3)
+    assert ctl.reset((1,)).tolist() == [True]  # every region starts locked down
+    ratios = [0.01, 0.01, 0.01, 0.01, 0.10, 0.19, 0.20, 0.30, 0.04, 0.04, 0.04, 0.04]
+    got = [bool(ctl(np.array([r]))[0]) for r in ratios]
+    # locked on days 1-3 whatever the ratio (min_days), reopens on day 4 (0.01 < c_min); 0.10
+    # and 0.19 lie in the band; 0.20 reaches c_max on the reopening's third day, too soon; it
+    # locks on the fourth (0.30); 0.04 cannot reopen it until that decision is 4 days old
+    assert got == [True, True, True, False, False, False, False, True, True, True, True, False]
+    assert ep.RegionalFeedback(c_min=0.05)(np.array([0.05])).tolist() == [True]  # not below
+
+
+def test_the_national_rule_switches_every_region_together(data):
+    p = ep.sample_parameters(data, "identified", spread=0)
+    year = ep.simulate(data, p, ep.epidemic_national(), days=120)
+    # all regions locked down or open together: the cost is a whole number of national days
+    days_locked = year.metrics["economic_cost_meur"].iloc[0] / data.cost.sum()
+    assert days_locked == pytest.approx(round(days_locked), abs=1e-6)
+
+
+def test_latin_hypercube_samples_stay_within_the_spread_and_hit_each_stratum_once(data):
+    n, spread = 50, 0.2
+    p = ep.sample_parameters(data, "thesis", samples=n, spread=spread, seed=3)
+    nominal = {**data.parameters["thesis"], "I0": data.initial["I0"]}
+    for k in (*ep.RATES, "I0"):
+        lo, hi = nominal[k] * (1 - spread), nominal[k] * (1 + spread)
+        assert ((p[k] >= lo - 1e-12) & (p[k] <= hi + 1e-12)).all(), k
+        for i in np.flatnonzero(nominal[k] > 0):  # a zero nominal value has no strata
+            u = (p[k][:, i] / nominal[k][i] - (1 - spread)) / (2 * spread)
+            strata = np.floor(u * n).astype(int)
+            assert sorted(strata) == list(range(n)), (k, i)
+    assert (p["rho"] == data.parameters["thesis"]["rho"]).all()  # rho is not sampled
+    again = ep.sample_parameters(data, "thesis", samples=n, spread=spread, seed=3)
+    assert all((again[k] == p[k]).all() for k in p)
+    nominal_only = ep.sample_parameters(data, "thesis", spread=0)
+    assert nominal_only["alpha"].shape == (1, 20)
+
+
+def test_the_national_lockdown_costs_364_days_of_every_region(data):
+    p = ep.sample_parameters(data, "identified", spread=0)
+    year = ep.simulate(data, p, ep.epidemic_lockdown())
+    # thesis Table 6.2: 610,480 +- 0 M euro, 364 steps of a 365-day run
+    assert year.metrics["economic_cost_meur"].iloc[0] == pytest.approx(364 * data.cost.sum())
+    assert round(year.metrics["economic_cost_meur"].iloc[0]) == 610480
