@@ -30,8 +30,8 @@ def test_the_whole_population_is_conserved_every_day(data, tutor):
     locked = np.broadcast_to(ctl.reset((8, 1) if ctl.national else (8, 20)), (8, 20))
     rho = np.where(locked, p["rho"], np.minimum(1, 3 * p["rho"]))
     for t in range(60):
-        phi = ep.flux_matrix(data.flux, locked if t % 2 else None, 0.3)  # fluxes on, cut or not
-        x = ep.step(x, rho, phi, {k: p[k] for k in ep.RATES}, data.icu_beds)
+        fluxes = ep.Fluxes(data.flux, locked if t % 2 else None, 0.3)  # on, cut or not
+        x = ep.step(x, rho, fluxes, {k: p[k] for k in ep.RATES}, data.icu_beds)
         np.testing.assert_allclose(ep.population_total(x), total, rtol=1e-9)
         assert all((x[k] >= 0).all() for k in ep.COMPARTMENTS)
 
@@ -48,7 +48,7 @@ def test_one_day_by_hand_for_two_regions():
          "kappa_H": np.array([0.01, 0.02]), "kappa_Q": np.array([0.05, 0.04]),
          "eta_Q": np.array([0.03, 0.01]), "eta_H": np.array([0.06, 0.07])}  # fmt: skip
     beds = np.array([2.0, 100.0])
-    new = ep.step(x, rho, phi[None], p, beds)
+    new = ep.step(x, rho, ep.Fluxes(flux), p, beds)
     # by hand: N^p_j = sum_k phi_kj (S + I + R)_k, then the force on each region's susceptibles
     sir = [900 + 50 + 15, 1800 + 100 + 24]
     Np = [0.9 * sir[0] + 0.05 * sir[1], 0.1 * sir[0] + 0.95 * sir[1]]
@@ -125,3 +125,14 @@ def test_the_national_lockdown_costs_364_days_of_every_region(data):
     # thesis Table 6.2: 610,480 +- 0 M euro, 364 steps of a 365-day run
     assert year.metrics["economic_cost_meur"].iloc[0] == pytest.approx(364 * data.cost.sum())
     assert round(year.metrics["economic_cost_meur"].iloc[0]) == 610480
+
+
+def test_the_fast_flux_products_equal_the_explicit_matrix(data):
+    rng = np.random.default_rng(0)
+    locked = rng.random((6, 20)) < 0.4
+    v, z = rng.random((6, 20)) * 1e5, rng.random((6, 20))
+    for cut in (None, locked):
+        phi = ep.flux_matrix(data.flux, cut, 0.3)
+        fast = ep.Fluxes(data.flux, cut, 0.3)
+        np.testing.assert_allclose(fast.into(v), np.einsum("nkj,nk->nj", phi, v), rtol=1e-12)
+        np.testing.assert_allclose(fast.out_of(z), np.einsum("nij,nj->ni", phi, z), rtol=1e-12)

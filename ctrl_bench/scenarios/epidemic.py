@@ -147,18 +147,55 @@ def flux_matrix(flux: np.ndarray, locked: np.ndarray | None, factor: float) -> n
     return phi
 
 
+class Fluxes:
+    """The day's Phi without forming it per sample: phi_ij = F_ij (c + (1 - c) o_i o_j) off the
+    diagonal, o the regions whose fluxes are not cut (1 - locked), c the cut factor, and
+    phi_ii = 1 - the rest of row i. :meth:`into` and :meth:`out_of` are the two products (6.7a)
+    and (6.8) need, as (samples, M) @ (M, M) matrix products; they equal
+    :func:`flux_matrix`'s Phi to rounding (a test checks it).
+
+    :param flux: F, the off-diagonal fluxes (M, M), zero diagonal
+    :param locked: (samples, M) booleans, or None: no region cuts its fluxes
+    :param factor: c
+    """
+
+    def __init__(self, flux: np.ndarray, locked: np.ndarray | None = None, factor: float = 1.0):
+        self.F, self.c = flux, float(factor)
+        rows = flux.sum(axis=1)
+        if locked is None:
+            self.o = None
+            self.d = 1.0 - rows
+        else:
+            self.o = 1.0 - np.asarray(locked, dtype=float)
+            self.d = 1.0 - self.c * rows - (1.0 - self.c) * self.o * (self.o @ flux.T)
+
+    def into(self, v: np.ndarray) -> np.ndarray:
+        """sum_k phi_kj v_k, for every j: what region j receives of a quantity v."""
+        if self.o is None:
+            return v @ self.F + self.d * v
+        c, o = self.c, self.o
+        return c * (v @ self.F) + (1.0 - c) * o * ((v * o) @ self.F) + self.d * v
+
+    def out_of(self, z: np.ndarray) -> np.ndarray:
+        """sum_j phi_ij z_j, for every i: what region i's people meet of z where they go."""
+        if self.o is None:
+            return z @ self.F.T + self.d * z
+        c, o = self.c, self.o
+        return c * (z @ self.F.T) + (1.0 - c) * o * ((o * z) @ self.F.T) + self.d * z
+
+
 def mortality(H: np.ndarray, icu_beds: np.ndarray) -> np.ndarray:
     """zeta(H_i) of (6.10): ZETA0 + ZETAB min(0.1 H_i / T_i^H, 1)."""
     return ZETA0 + ZETAB * np.minimum(ICU_SHARE * H / icu_beds, 1.0)
 
 
-def step(x: dict, rho: np.ndarray, phi: np.ndarray, p: dict, icu_beds: np.ndarray) -> dict:
+def step(x: dict, rho: np.ndarray, fluxes: Fluxes, p: dict, icu_beds: np.ndarray) -> dict:
     """One day of (6.7): the next state from ``x`` (arrays (samples, M)), rho (samples, M),
-    Phi (samples, M, M) and the rates ``p`` (arrays broadcastable to (samples, M))."""
+    the day's :class:`Fluxes` and the rates ``p`` (arrays broadcastable to (samples, M))."""
     S, I, Q, H, D, R = (x[k] for k in COMPARTMENTS)
-    free = np.einsum("nkj,nk->nj", phi, S + I + R)  # N^p_j (6.8)
-    met = np.einsum("nkj,nk->nj", phi, I)  # the infected who meet in j
-    force = BETA * np.einsum("nij,nj->ni", phi, rho * met / free)  # per susceptible of i
+    free = fluxes.into(S + I + R)  # N^p_j (6.8)
+    met = fluxes.into(I)  # the infected who meet in j
+    force = BETA * fluxes.out_of(rho * met / free)  # per susceptible of i
     new = S * force
     zeta = mortality(H, icu_beds)
     a, psi, kH, kQ, eQ, eH = (p[k] for k in RATES)
@@ -320,12 +357,12 @@ def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -
     note(0, x)
     for t in range(days - 1):
         rho = np.where(locked, rho_lo, rho_hi)
-        phi = flux_matrix(data.flux, flux_locked if tutor.cuts_fluxes else None, factor)
+        fluxes = Fluxes(data.flux, flux_locked if tutor.cuts_fluxes else None, factor)
         total_cost += (locked * cost).sum(axis=1)
         icu = ICU_SHARE * x["H"]
         ratio = icu.sum(axis=1, keepdims=True) / beds.sum() if tutor.national else icu / beds
         decided = np.broadcast_to(tutor(ratio), (n, M))
-        x = step(x, rho, phi, rates, beds)
+        x = step(x, rho, fluxes, rates, beds)
         flux_locked, locked = locked, decided
         icu = ICU_SHARE * x["H"]
         icu_peak_region = np.maximum(icu_peak_region, icu)
