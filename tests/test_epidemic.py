@@ -136,3 +136,53 @@ def test_the_fast_flux_products_equal_the_explicit_matrix(data):
         fast = ep.Fluxes(data.flux, cut, 0.3)
         np.testing.assert_allclose(fast.into(v), np.einsum("nkj,nk->nj", phi, v), rtol=1e-12)
         np.testing.assert_allclose(fast.out_of(z), np.einsum("nij,nj->ni", phi, z), rtol=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore:.*probably too high")  # the ICU ratio has no upper bound
+def test_the_gymnasium_env_passes_the_checker():
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("ctrl_bench/ItalyEpidemic-v0", days=10).unwrapped
+    check_env(env, skip_render_check=True)
+
+
+@pytest.mark.parametrize("national", [False, True])
+def test_the_tutor_driving_the_env_gives_the_vectorised_models_year(data, national):
+    env = ep.ItalyEpidemicEnv(params="identified", days=200)
+    tutor = ep.ObservationFeedback(national=national)
+    obs, _ = env.reset(seed=0)
+    tutor.reset()
+    total_cost = 0.0
+    done = False
+    while not done:
+        obs, _, _, done, info = env.step(tutor(obs))
+        total_cost += info["cost"]
+    p = ep.sample_parameters(data, "identified", spread=0)
+    make = ep.epidemic_national if national else ep.epidemic_regional
+    year = ep.simulate(data, p, make(), days=200)
+    for k in ep.COMPARTMENTS:
+        np.testing.assert_allclose(env.x[k], year.last[k], rtol=1e-9, err_msg=k)
+    assert total_cost == pytest.approx(year.metrics["economic_cost_meur"].iloc[0], rel=1e-12)
+
+
+def test_each_table_6_2_metric_on_a_synthetic_trajectory():
+    beds, cost = np.array([10.0, 20.0]), np.array([1.5, 2.0])
+    table = ep.Table62(beds, cost)
+    zero = np.zeros((1, 2))
+    # ICU = 0.1 H: national capacity 30, over it on days 1-2 (35) but not on day 4 (30, equal);
+    # region 0 peaks at 25 > 10, region 1 at 20, its capacity (not over)
+    icu_per_day = [[5, 5], [25, 10], [20, 15], [1, 1], [10, 20], [0, 0]]
+    for k, icu in enumerate(icu_per_day):
+        x = {"S": zero + 100, "I": zero + k, "Q": zero + 1, "H": 10 * np.array([icu], float),
+             "R": zero + 2, "D": zero + k}  # fmt: skip
+        table.day(x)
+    for locked in ([True, True], [True, False], [False, False]):
+        table.lockdown(np.array([locked]))
+    m = table.result().iloc[0]
+    assert m["total_cases"] == pytest.approx(2 * (5 + 1 + 0 + 2 + 5))  # the last day's I+Q+H+R+D
+    assert m["total_deaths"] == pytest.approx(10)
+    assert m["max_hospitalized"] == pytest.approx(35)
+    assert m["days_over_capacity"] == 2  # the longest run of days over
+    assert m["regions_over_capacity"] == 1
+    assert m["economic_cost_meur"] == pytest.approx(3.5 + 1.5)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 
+import gymnasium as gym
 import numpy as np
 import pandas as pd
 
@@ -316,6 +317,60 @@ class Year:
     std: dict
 
 
+class Table62:
+    """Table 6.2's metrics of each sample, accumulated day by day (a year of states never needs
+    storing): :meth:`day` takes each day's state, :meth:`lockdown` each step's decisions in
+    force, :meth:`result` the per-sample frame.
+
+    - total cases: I + Q + H + R + D summed over the regions on the last day;
+    - total deaths: D summed over the regions on the last day;
+    - max hospitalised: the national peak of ICU patients, 0.1 H summed over the regions;
+    - days over capacity: the longest run of consecutive days with that sum above sum T^H;
+    - regions over capacity: the regions whose peak 0.1 H_i exceeds their T_i^H;
+    - economic cost: the daily cost of every region in lockdown, summed over the steps.
+
+    :param icu_beds: T_i^H, (M,)
+    :param cost: the daily lockdown cost of each region, (M,)
+    """
+
+    def __init__(self, icu_beds: np.ndarray, cost: np.ndarray):
+        self.beds, self.cost = icu_beds, cost
+        self.last = None
+
+    def day(self, x: dict) -> None:
+        icu = ICU_SHARE * x["H"]
+        nat = icu.sum(axis=1)
+        over = nat > self.beds.sum()
+        if self.last is None:
+            self.peak_region, self.peak = icu.copy(), nat.copy()
+            self.run = over.astype(np.int64)
+            self.longest = self.run.copy()
+            self.total_cost = np.zeros(nat.shape)
+        else:
+            self.peak_region = np.maximum(self.peak_region, icu)
+            self.peak = np.maximum(self.peak, nat)
+            self.run = np.where(over, self.run + 1, 0)
+            self.longest = np.maximum(self.longest, self.run)
+        self.last = x
+
+    def lockdown(self, locked: np.ndarray) -> None:
+        self.total_cost = self.total_cost + (locked * self.cost).sum(axis=1)
+
+    def result(self) -> pd.DataFrame:
+        x = self.last
+        return pd.DataFrame(
+            {
+                "sample": np.arange(len(self.peak)),
+                "total_cases": (x["I"] + x["Q"] + x["H"] + x["R"] + x["D"]).sum(axis=1),
+                "total_deaths": x["D"].sum(axis=1),
+                "max_hospitalized": self.peak,
+                "days_over_capacity": self.longest,
+                "regions_over_capacity": (self.peak_region > self.beds).sum(axis=1),
+                "economic_cost_meur": self.total_cost,
+            }
+        )
+
+
 def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -> Year:
     """Run the model ``days`` days (days - 1 steps) under ``tutor``'s decisions.
 
@@ -336,19 +391,13 @@ def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -
     locked = np.broadcast_to(tutor.reset(shape), (n, M))
     flux_locked = None  # day 0: pre-lockdown fluxes
     factor = tutor.flux_factor
-    cost = data.cost + (data.extra_cost if cost_terms == 2 else 0.0)
-    total_cost = np.zeros(n)
-    icu_peak_region = ICU_SHARE * x["H"]
-    icu_nat = (ICU_SHARE * x["H"]).sum(axis=1)
-    peak_nat = icu_nat.copy()
-    over = icu_nat > beds.sum()
-    run = over.astype(np.int64)
-    longest = run.copy()
+    table = Table62(beds, data.cost + (data.extra_cost if cost_terms == 2 else 0.0))
     shares = ("I", "Q", "ICU", "R", "D")
     s1 = {k: np.zeros((days, M)) for k in shares}
     s2 = {k: np.zeros((days, M)) for k in shares}
 
     def note(t, x):
+        table.day(x)
         for k in shares:
             v = (ICU_SHARE * x["H"] if k == "ICU" else x[k]) / pop
             s1[k][t] = v.mean(axis=0)
@@ -358,33 +407,15 @@ def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -
     for t in range(days - 1):
         rho = np.where(locked, rho_lo, rho_hi)
         fluxes = Fluxes(data.flux, flux_locked if tutor.cuts_fluxes else None, factor)
-        total_cost += (locked * cost).sum(axis=1)
+        table.lockdown(locked)
         icu = ICU_SHARE * x["H"]
         ratio = icu.sum(axis=1, keepdims=True) / beds.sum() if tutor.national else icu / beds
         decided = np.broadcast_to(tutor(ratio), (n, M))
         x = step(x, rho, fluxes, rates, beds)
         flux_locked, locked = locked, decided
-        icu = ICU_SHARE * x["H"]
-        icu_peak_region = np.maximum(icu_peak_region, icu)
-        icu_nat = icu.sum(axis=1)
-        peak_nat = np.maximum(peak_nat, icu_nat)
-        over = icu_nat > beds.sum()
-        run = np.where(over, run + 1, 0)
-        longest = np.maximum(longest, run)
         note(t + 1, x)
-    metrics = pd.DataFrame(
-        {
-            "sample": np.arange(n),
-            "total_cases": (x["I"] + x["Q"] + x["H"] + x["R"] + x["D"]).sum(axis=1),
-            "total_deaths": x["D"].sum(axis=1),
-            "max_hospitalized": peak_nat,
-            "days_over_capacity": longest,
-            "regions_over_capacity": (icu_peak_region > beds).sum(axis=1),
-            "economic_cost_meur": total_cost,
-        }
-    )
     std = {k: np.sqrt(np.maximum(s2[k] - s1[k] ** 2, 0.0)) for k in shares}
-    return Year(last=x, metrics=metrics, mean=s1, std=std)
+    return Year(last=x, metrics=table.result(), mean=s1, std=std)
 
 
 def population_total(x: dict) -> np.ndarray:
@@ -397,3 +428,115 @@ def check_rates(p: dict) -> None:
     worst = float(np.max(GAMMA + p["alpha"] + p["psi"]))
     if worst > 1.0 + 1e-12 or not math.isfinite(worst):
         raise ValueError(f"gamma + alpha + psi reaches {worst:g} > 1: (6.9) does not hold")
+
+
+# --- the gymnasium env: one sample of the model as a control problem ---------------------------
+
+
+class ItalyEpidemicEnv(gym.Env):
+    """The network model of Italy as a control problem: each day, which regions are locked down.
+
+    ## Action space
+
+    | | meaning |
+    |---|---|
+    | `MultiBinary(20)` | 1: the region is locked down tomorrow (rho_i low, its fluxes cut) |
+
+    ## Observation space
+
+    `Box(0, inf, (20, 5), float64)`: per region (alphabetical, `ctrl_bench.scenarios.epidemic.
+    load_data().regions`), the shares S_i / N_i, I_i / N_i, Q_i / N_i, H_i / N_i of its
+    population and its ICU ratio 0.1 H_i / T_i^H.
+
+    ## Rewards
+
+    -(the day's new deaths + ``cost_weight`` x the day's lockdown cost in M euro).
+
+    ## Starting state
+
+    3 May 2020 (day 0): every region locked down, the nominal parameters of the chosen set
+    (``params``), I0 as estimated. Deterministic: the model has no noise.
+
+    ## Episode end
+
+    Truncated after ``days - 1`` steps (a year: 364). The decisions follow the timing of
+    :func:`simulate`: an action chosen on day t's observation is in force on day t + 1, and the
+    fluxes follow the previous day's decisions; so a tutor driving this env reproduces
+    :func:`simulate` with ``spread=0``. ``info["cost"]`` and ``info["deaths"]``: the day's.
+
+    :param params: ``identified`` (the authors' set) or ``thesis`` (Table 6.1 as printed)
+    :param days: the horizon
+    :param cost_weight: deaths per M euro of lockdown cost in the reward
+    :param flux_factor: the fluxes of a locked-down region are multiplied by this
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, params="identified", days=365, cost_weight=0.0, flux_factor=0.3):
+        if params not in PARAMETER_SETS:
+            raise ValueError(f"params={params!r}: one of {sorted(PARAMETER_SETS)}")
+        self.data = load_data()
+        self.p = sample_parameters(self.data, params, spread=0)
+        self.days, self.cost_weight = int(days), float(cost_weight)
+        self.flux_factor = float(flux_factor)
+        M = self.data.M
+        self.action_space = gym.spaces.MultiBinary(M)
+        self.observation_space = gym.spaces.Box(0.0, np.inf, (M, 5), np.float64)
+
+    def _obs(self) -> np.ndarray:
+        x, d = self.x, self.data
+        shares = [x[k][0] / d.population for k in ("S", "I", "Q", "H")]
+        return np.stack([*shares, ICU_SHARE * x["H"][0] / d.icu_beds], axis=1)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = initial_state(self.data, self.p["I0"])
+        self.locked = np.ones((1, self.data.M), dtype=bool)
+        self.flux_locked = None
+        self.t = 0
+        return self._obs(), {"day": 0}
+
+    def step(self, action):
+        d, p = self.data, self.p
+        decided = np.asarray(action, dtype=bool).reshape(1, d.M)
+        rho = np.where(self.locked, p["rho"], np.minimum(1.0, 3.0 * p["rho"]))
+        cost = float((self.locked * d.cost).sum())
+        fluxes = Fluxes(d.flux, self.flux_locked, self.flux_factor)
+        deaths_before = self.x["D"].sum()
+        self.x = step(self.x, rho, fluxes, {k: p[k] for k in RATES}, d.icu_beds)
+        self.flux_locked, self.locked = self.locked, decided
+        self.t += 1
+        deaths = float(self.x["D"].sum() - deaths_before)
+        reward = -(deaths + self.cost_weight * cost)
+        truncated = self.t >= self.days - 1
+        return (
+            self._obs(),
+            reward,
+            False,
+            truncated,
+            {"day": self.t, "cost": cost, "deaths": deaths},
+        )
+
+
+class ObservationFeedback:
+    """The regional (or national) feedback of :class:`RegionalFeedback` on the env's
+    observation: reads the ICU ratios (column 4), returns the MultiBinary action. Call
+    :meth:`reset` at each episode's start (the rule has memory: the days a decision is kept).
+
+    :param national: decide on the national ratio (the env's beds weigh the regions)
+    """
+
+    def __init__(self, c_max=0.20, c_min=0.05, min_days=7, national=False):
+        self.rule = RegionalFeedback(c_max, c_min, min_days, national=national)
+        self.beds = load_data().icu_beds
+        self.reset()
+
+    def reset(self) -> None:
+        self.rule.reset((1,) if self.rule.national else (load_data().M,))
+
+    def __call__(self, obs) -> np.ndarray:
+        ratio = np.asarray(obs, dtype=float)[:, 4]
+        if self.rule.national:
+            ratio = np.array([(ratio * self.beds).sum() / self.beds.sum()])
+        locked = self.rule(ratio)
+        return np.broadcast_to(locked, (len(self.beds),)).astype(np.int8)
