@@ -330,6 +330,8 @@ def _summary_line(run_dir: Path, summary: dict) -> str:
     import numpy as np
 
     s = summary["sessions"]
+    if not s:  # a scenario of its own records (no episodes): where they are, and the time
+        return f"{run_dir}: {', '.join(summary.get('files', []))}, {summary['wall_seconds']:.1f} s"
     e_t = [x["E_t"] for x in s if x["E_t"] is not None]
     j = np.mean([x["J_avg"] for x in s])
     et = f"{np.mean(e_t):.0f} ({len(e_t)}/{len(s)} sessions)" if e_t else "N.A."
@@ -475,7 +477,7 @@ def main(argv: list[str] | None = None) -> int:
     t = sub.add_parser("table", help="build a thesis table from run directories")
     t.add_argument(
         "table",
-        choices=[*sorted(tables.TABLES), "mpql", "herding", "study"],
+        choices=[*sorted(tables.TABLES), "6.2", "mpql", "herding", "study"],
         help="table number, or mpql (4.3.1) or herding (5.4.1): the claims of those studies; "
         "study: learning and control metrics of every row under --runs (any env)",
     )

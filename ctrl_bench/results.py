@@ -470,3 +470,40 @@ def greedy_errors(runs: list[Run]) -> pd.DataFrame:
         for session, traj in g.groupby("session"):
             cols[(str(r.path), session)] = traj.set_index("k")["error"]
     return pd.DataFrame(cols)
+
+
+# --- Chapter 6: runs of the epidemic's Monte Carlo (samples.csv, daily.csv) -----------------
+
+SAMPLE_METRICS = ["total_cases", "total_deaths", "max_hospitalized", "days_over_capacity",
+                  "regions_over_capacity", "economic_cost_meur"]  # fmt: skip
+
+
+@dataclass
+class SampleRun:
+    """A run of ``env=epidemic``: its config, one row per sample, the per-day sums."""
+
+    path: Path
+    config: dict
+    samples: pd.DataFrame
+    daily: pd.DataFrame | None
+
+
+def find_sample_runs(root: Path) -> list[SampleRun]:
+    """Every finished run under ``root`` that holds ``samples.csv`` (or its .gz)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise TableError(f"{root}: no such directory")
+    runs = []
+    for cfg in sorted(root.rglob("config.yaml")):
+        path = cfg.parent
+        file = path / "samples.csv"
+        if not file.exists() and (path / "samples.csv.gz").exists():
+            file = path / "samples.csv.gz"
+        if not file.exists():
+            continue
+        samples = _read_csv(file, ["session", "sample", *SAMPLE_METRICS])
+        _check_cells(file, samples)
+        daily_file = _results_file(path, "daily.csv", "the per-day records")
+        daily = _read_csv(daily_file, ["session", "day", "region", "count"])
+        runs.append(SampleRun(path, load_config(cfg), samples, daily))
+    return runs

@@ -28,6 +28,8 @@ RUN_FILES = (
     "greedy.csv",
     "tracks.csv",
     "first_episode.csv",
+    "samples.csv",
+    "daily.csv",
     "run.json",
 )
 # what sessions/ may hold: finished sessions, checkpoints (plain or packed), the resume log

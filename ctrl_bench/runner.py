@@ -454,13 +454,15 @@ def session_records(spec: RunSpec, raw: dict) -> dict:
     """The tidy records of one session: its episodes, control metrics and the scenario's
     per-run files (greedy.csv, tracks.csv, ...)."""
     session = raw["session"]
+    sc = spec.scenario
+    if not sc.episodic:  # a scenario of its own records (the epidemic's Monte Carlo)
+        return {"session": session, "files": sc.records(session, raw)}
+    extra = sc.extra_episode_columns if raw["out"].shape[1] > records.N_OUT else ()
+    episodes = records.episodes_frame(session, raw["out"], extra)
     control = {
         k: (None if np.isnan(v) else (int(v) if k == "k_s" else float(v)))
         for k, v in zip(CONTROL_COLUMNS[1:], raw["control"], strict=True)
     }
-    sc = spec.scenario
-    extra = sc.extra_episode_columns if raw["out"].shape[1] > records.N_OUT else ()
-    episodes = records.episodes_frame(session, raw["out"], extra)
     return {
         "session": session,
         "episodes": episodes,
@@ -510,16 +512,14 @@ def load_session(
         return None
     try:
         with np.load(path, allow_pickle=False) as z:
-            raw = {k: z[k] for k in ("out", "traj", "control")}
-            if "first" in z.files:
-                raw["first"] = z["first"]
+            raw = {k: z[k] for k in z.files if k != "fingerprint"}
             found = str(z["fingerprint"]) if "fingerprint" in z.files else None
     except Exception as e:  # noqa: BLE001 - torn, empty or not an npz: BadZipFile, EOFError, ...
         _warn(f"{path} is damaged ({type(e).__name__}): session {session} is trained again")
         return None
     if found is not None and fingerprint is not None and found != fingerprint:
         raise RunDirError(_foreign_session(path, found, fingerprint))
-    if raw["out"].shape[0] != spec.episodes or raw["traj"].shape != traj_shape(spec):
+    if not spec.scenario.fits(raw, spec):
         _warn(f"{path} does not fit this run's shape: session {session} is trained again")
         return None
     return {"session": session, **raw}
@@ -888,15 +888,17 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
         progress.close()
     ordered = [session_records(spec, raws[i]) for i in wanted]
 
-    episodes = pd.concat([r["episodes"] for r in ordered], ignore_index=True)
-    control = pd.DataFrame([{"session": r["session"], **r["control"]} for r in ordered])
-    per_session = [
-        {
-            "session": r["session"],
-            **metrics.learning_metrics(r["episodes"]["return"], r["episodes"]["goal"]),
-        }
-        for r in ordered
-    ]
+    per_session = []
+    if spec.scenario.episodic:
+        episodes = pd.concat([r["episodes"] for r in ordered], ignore_index=True)
+        control = pd.DataFrame([{"session": r["session"], **r["control"]} for r in ordered])
+        per_session = [
+            {
+                "session": r["session"],
+                **metrics.learning_metrics(r["episodes"]["return"], r["episodes"]["goal"]),
+            }
+            for r in ordered
+        ]
     summary = {
         "status": "finished",
         "command": command,
@@ -919,12 +921,15 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
         summary["checkpoint_resumes"] = resumes
     if history:  # a resumed run keeps who trained its sessions before, and when
         summary["history"] = history
-    extra = [c for c in episodes.columns if c not in EPISODE_COLUMNS]
-    io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS + extra])
-    io.write_csv(run_dir / "control.csv", control[CONTROL_COLUMNS])
+    if spec.scenario.episodic:
+        extra = [c for c in episodes.columns if c not in EPISODE_COLUMNS]
+        io.write_csv(run_dir / "episodes.csv", episodes[EPISODE_COLUMNS + extra])
+        io.write_csv(run_dir / "control.csv", control[CONTROL_COLUMNS])
     for name in ordered[0]["files"]:  # the scenario's: greedy.csv, tracks.csv, ...
         frames = [r["files"][name] for r in ordered]
         io.write_csv(run_dir / name, pd.concat(frames, ignore_index=True))
+    summary["files"] = [*(("episodes.csv", "control.csv") if spec.scenario.episodic else ()),
+                        *ordered[0]["files"]]  # fmt: skip
     io.write_json(run_dir / "run.json", summary)
     return summary
 

@@ -297,6 +297,8 @@ def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
         return render_mpql(Path(root), fmt)
     if table == "herding":
         return render_herding(Path(root), fmt)
+    if table == "6.2":
+        return render_epidemic(Path(root), fmt, paper)
     spec = TABLES[table]
     tidy = build(table, Path(root))
     if fmt == "csv":
@@ -611,3 +613,79 @@ def render_herding(root: Path, fmt: str = "md") -> str:
     out = ["| thesis's claim | what we measured | detail |", "|---|---|---|"]
     out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
     return "\n".join(out) + "\n"
+
+
+# --- Table 6.2: the epidemic's scenarios over the Monte Carlo samples --------------------------
+
+EPIDEMIC_ROWS = {"regional": "Intermittent regional", "national": "Intermittent national",
+                 "lockdown": "National lockdown", "open": "No measures"}  # fmt: skip
+EPIDEMIC_COLUMNS = (("total_cases", "Total cases", 0), ("total_deaths", "Total deaths", 0),
+                    ("max_hospitalized", "Max ICU patients", 0),
+                    ("days_over_capacity", "Days over capacity", 0),
+                    ("regions_over_capacity", "Regions over capacity", 2),
+                    ("economic_cost_meur", "Economic cost [M euro]", 0))  # fmt: skip
+
+
+def build_epidemic(root: Path) -> pd.DataFrame:
+    """Table 6.2 tidy: one line per (scenario, metric) with mean, std over the samples, n,
+    and the thesis's printed mean and std."""
+    from ctrl_bench.results import find_sample_runs
+
+    runs = [r for r in find_sample_runs(Path(root)) if r.config["env"].get("name") == "epidemic"]
+    if not runs:
+        raise TableError(f"{root}: no runs of env=epidemic (samples.csv) for Table 6.2")
+    groups: dict = {}
+    for run in runs:
+        groups.setdefault(run.config["tutor"].get("name"), []).append(run)
+    paper = paper_values()
+    paper = paper[paper["table"] == "6.2"].set_index(["algorithm", "metric"])
+    rows = []
+    order = list(EPIDEMIC_ROWS)
+    for key in sorted(groups, key=lambda k: order.index(k) if k in order else 9):
+        rs = groups[key]
+        check_one_config(EPIDEMIC_ROWS.get(key, str(key)), rs)
+        df = pd.concat([r.samples for r in rs], ignore_index=True)
+        if df["sample"].duplicated().any():
+            raise TableError(
+                f"row {key}: a sample appears twice across {[str(r.path) for r in rs]}"
+            )
+        for col, _, _ in EPIDEMIC_COLUMNS:
+            v = df[col].to_numpy(dtype=float)
+            thesis = paper.loc[(key, col)] if (key, col) in paper.index else None
+            rows.append({
+                "scenario": key, "metric": col, "mean": float(v.mean()),
+                "std": float(v.std(ddof=1)) if len(v) > 1 else None, "n": len(v),
+                "params": rs[0].config["env"].get("params"),
+                "c_min": rs[0].config["tutor"].get("c_min"),
+                "thesis_mean": None if thesis is None else thesis["mean"],
+                "thesis_std": None if thesis is None else thesis["std"],
+            })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def render_epidemic(root: Path, fmt: str = "md", paper: bool = False) -> str:
+    """Table 6.2: mean ± std over the samples of each scenario (the thesis's values beside)."""
+    tidy = build_epidemic(root)
+    if fmt == "csv":
+        return tidy.to_csv(index=False, float_format="%.6g")
+    header = ["Scenario"]
+    for _, title, _ in EPIDEMIC_COLUMNS:
+        header += [title] + ([f"{title} (thesis)"] if paper else [])
+    lines = []
+    for key, part in tidy.groupby("scenario", sort=False):
+        cells = [EPIDEMIC_ROWS.get(key, key)]
+        by = part.set_index("metric")
+        for col, _, dec in EPIDEMIC_COLUMNS:
+            r = by.loc[col]
+            cells.append(_cell(r["mean"], r["std"], 1, 1, dec, False, fmt))
+            if paper:
+                t = r["thesis_mean"]
+                cells.append(
+                    "-" if pd.isna(t) else _cell(t, r["thesis_std"], 1, 1, dec, False, fmt)
+                )
+        lines.append(cells)
+    n = int(tidy["n"].iloc[0])
+    params, c_min = tidy["params"].iloc[0], tidy["c_min"].iloc[0]
+    caption = (f"Table 6.2: the scenarios over one year, mean ± std over {n} samples "
+               f"(env.params={params}, regional and national C_min = {c_min}).")  # fmt: skip
+    return _layout(header, lines, caption, fmt)

@@ -20,7 +20,7 @@ GROUPS = {g: cli.group_options(g) for g in cli.GROUPS}
 
 
 def test_groups_are_populated():
-    assert GROUPS["env"] == ["carracing", "gym", "herding", "lunar", "pendulum"]
+    assert GROUPS["env"] == ["carracing", "epidemic", "gym", "herding", "lunar", "pendulum"]
     assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random", "mpql", "dqn", "ctdqn"}
     assert {"table5_1", "table5_2", "demo", "mpql"} <= set(GROUPS["experiment"])
 
@@ -49,7 +49,7 @@ def test_every_tutor_option_composes():
     assert set(THESIS_ENVS) <= set(GROUPS["tutor"])  # each thesis env has its own
     env_of = {"cartpole_lqr": "gym", "mountaincar_energy": "gym", "none": "pendulum", "gym": "gym"}
     for tutor in GROUPS["tutor"]:
-        env = env_of.get(tutor, tutor)
+        env = "epidemic" if tutor.startswith("epidemic") else env_of.get(tutor, tutor)
         algo = {"herding": "ctql", "none": "ql", "gym": "dqn"}.get(tutor, "tutor")
         extra = ["env.id=MountainCar-v0"] if tutor == "mountaincar_energy" else []
         cfg = _compose([f"env={env}", f"algo={algo}", f"tutor={tutor}", *extra])

@@ -2,6 +2,7 @@
 hysteresis and minimum time, the Latin hypercube."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from ctrl_bench.scenarios import epidemic as ep
@@ -186,3 +187,46 @@ def test_each_table_6_2_metric_on_a_synthetic_trajectory():
     assert m["days_over_capacity"] == 2  # the longest run of days over
     assert m["regions_over_capacity"] == 1
     assert m["economic_cost_meur"] == pytest.approx(3.5 + 1.5)
+
+
+def test_env_epidemic_runs_from_the_command_line_and_builds_table_6_2(tmp_path):
+    from ctrl_bench import cli, tables
+
+    base = ["env=epidemic", "algo=tutor", "env.samples=12", "env.days=40", "sessions=2",
+            "episodes=1", "jobs=1"]  # fmt: skip
+    for tutor in ("epidemic_regional", "epidemic_lockdown"):
+        assert cli.main(["run", *base, f"tutor={tutor}", f"out={tmp_path}/runs/{tutor}"]) == 0
+    samples = pd.read_csv(tmp_path / "runs" / "epidemic_regional" / "samples.csv")
+    assert sorted(samples["sample"]) == list(range(12)) and set(samples["session"]) == {0, 1}
+    daily = pd.read_csv(tmp_path / "runs" / "epidemic_regional" / "daily.csv")
+    assert len(daily) == 2 * 40 * 20 and daily.groupby("day")["count"].sum().eq(12 * 20).all()
+    text = tables.render("6.2", tmp_path / "runs", paper=True)
+    assert "| Intermittent regional |" in text and "| National lockdown |" in text
+    assert "610480" in text  # the thesis's lockdown cost beside ours
+    # the sessions' share of the samples equals one run of all of them in one process
+    p = ep.sample_parameters(ep.load_data(), "identified", samples=12, spread=0.2, seed=0)
+    whole = ep.simulate(ep.load_data(), p, ep.epidemic_regional(), days=40).metrics
+    np.testing.assert_allclose(
+        samples.sort_values("sample")["total_deaths"], whole["total_deaths"], rtol=1e-9
+    )  # the CSV keeps 10 significant digits
+
+
+@pytest.mark.parametrize(
+    "args,key",
+    [
+        (["algo=ql"], "algo"),
+        (["algo=tutor", "steps=10"], "steps"),
+        (["algo=tutor", "env.samples=3", "sessions=4"], "sessions"),
+        (["algo=tutor", "env.params=other"], "env.params"),
+        (["algo=tutor", "tutor=cartpole_lqr"], "tutor._target_"),
+        (["algo=tutor", "tutor.c_min=0.5"], "tutor._target_"),  # above c_max
+    ],
+)
+def test_bad_epidemic_input_is_one_line(args, key, tmp_path, capsys):
+    from ctrl_bench import cli
+
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["run", "env=epidemic", *args, f"out={tmp_path}/run"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{key}=" in err, err

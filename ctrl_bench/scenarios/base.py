@@ -42,6 +42,9 @@ class Scenario:
     """
 
     mpql: ClassVar[bool] = False  # has the reward bounds (4.4) of mpQL's design
+    # sessions of episodes (episodes.csv, control.csv, learning metrics); False: a scenario
+    # whose sessions leave only its own records (:meth:`records`), e.g. a Monte Carlo study
+    episodic: ClassVar[bool] = True
     extra_episode_columns: ClassVar[tuple[str, ...]] = ()  # raw columns after records.N_OUT
 
     @property
@@ -92,6 +95,13 @@ class Scenario:
         raise NotImplementedError
 
     # --- records ------------------------------------------------------------------------------
+
+    def fits(self, saved: dict, spec) -> bool:
+        """Whether a saved session's arrays fit this run (else it is trained again)."""
+        if not {"out", "traj", "control"} <= set(saved):
+            return False
+        shape = self.traj_shape(spec.steps)
+        return saved["out"].shape[0] == spec.episodes and saved["traj"].shape == shape
 
     def traj_shape(self, steps: int) -> tuple[int, int]:
         """Shape of a session's greedy record: by default the rollout (N + 1, 3)."""

@@ -27,6 +27,9 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
+from ctrl_bench.checks import ConfigError, choice, integer, real
+from ctrl_bench.scenarios.base import Scenario
+
 # constants of the model (ctrl_bench/data/epidemic/README.md)
 BETA = 0.4  # infection rate, every region
 GAMMA = 0.07  # recovery rate of the undetected infected, every region
@@ -36,6 +39,9 @@ ICU_SHARE = 0.1  # ICU patients = 0.1 H (6.10)
 COMPARTMENTS = ("S", "I", "Q", "H", "D", "R")
 RATES = ("alpha", "psi", "kappa_H", "kappa_Q", "eta_Q", "eta_H")  # sampled, with I0 (A.2)
 PARAMETER_SETS = {"thesis": "", "identified": "_ph2"}  # column suffix in regions.csv
+SHARES = ("I", "Q", "ICU", "R", "D")  # the daily records: shares of each region's population
+METRICS = ("total_cases", "total_deaths", "max_hospitalized", "days_over_capacity",
+           "regions_over_capacity", "economic_cost_meur")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -315,6 +321,7 @@ class Year:
     metrics: pd.DataFrame
     mean: dict  # name -> (days, M)
     std: dict
+    mean_sq: dict  # the mean of the squares, for pooling chunks of samples exactly
 
 
 class Table62:
@@ -392,7 +399,7 @@ def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -
     flux_locked = None  # day 0: pre-lockdown fluxes
     factor = tutor.flux_factor
     table = Table62(beds, data.cost + (data.extra_cost if cost_terms == 2 else 0.0))
-    shares = ("I", "Q", "ICU", "R", "D")
+    shares = SHARES
     s1 = {k: np.zeros((days, M)) for k in shares}
     s2 = {k: np.zeros((days, M)) for k in shares}
 
@@ -415,7 +422,7 @@ def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -
         flux_locked, locked = locked, decided
         note(t + 1, x)
     std = {k: np.sqrt(np.maximum(s2[k] - s1[k] ** 2, 0.0)) for k in shares}
-    return Year(last=x, metrics=table.result(), mean=s1, std=std)
+    return Year(last=x, metrics=table.result(), mean=s1, std=std, mean_sq=s2)
 
 
 def population_total(x: dict) -> np.ndarray:
@@ -540,3 +547,135 @@ class ObservationFeedback:
             ratio = np.array([(ratio * self.beds).sum() / self.beds.sum()])
         locked = self.rule(ratio)
         return np.broadcast_to(locked, (len(self.beds),)).astype(np.int8)
+
+
+# --- the scenario: env=epidemic, the controls as tutors (algo=tutor) --------------------------
+
+
+@dataclass(frozen=True)
+class Epidemic(Scenario):
+    """The Monte Carlo of Chapter 6 as a ctrl-bench scenario: ``algo=tutor`` with one of the
+    controls (``tutor=epidemic_regional``, ``epidemic_national``, ``epidemic_lockdown``,
+    ``epidemic_open``). The samples are split among the run's S sessions (session i takes its
+    share of the one hypercube drawn from the run's seed), so sessions run in parallel and a
+    stopped run resumes; each leaves its rows of ``samples.csv`` (Table 6.2's metrics per
+    sample) and ``daily.csv`` (per day and region, the sum and sum of squares over its samples
+    of each share in :data:`SHARES`, for means and stds across all samples).
+
+    :param days: the horizon, one step a day (365)
+    :param params: ``identified`` or ``thesis`` (:data:`PARAMETER_SETS`)
+    :param samples: Monte Carlo samples (10,000)
+    :param spread: each sampled parameter within +-spread of nominal; 0: the nominal ones only
+    :param cost_terms: 1: the daily lockdown cost; 2: with the authors' second term
+    """
+
+    days: int = 365
+    params: str = "identified"
+    samples: int = 10_000
+    spread: float = 0.2
+    cost_terms: int = 1
+
+    episodic = False
+
+    @property
+    def tabular(self) -> bool:
+        return True
+
+    @classmethod
+    def from_config(cls, cfg: dict) -> Epidemic:
+        integer(cfg, "env.days", 2)
+        choice(cfg, "env.params", set(PARAMETER_SETS))
+        integer(cfg, "env.samples", 1)
+        real(cfg, "env.spread", 0.0, 1.0, hi_open=True)
+        choice(cfg, "env.cost_terms", {1, 2})
+        e = cfg["env"]
+        if cfg.get("steps") != e["days"]:
+            raise ConfigError("steps", cfg.get("steps"), f"one step a day: env.days = {e['days']}")
+        n = e["samples"] if e["spread"] > 0 else 1
+        if isinstance(cfg.get("sessions"), int) and cfg["sessions"] > n:
+            raise ConfigError(
+                "sessions", cfg["sessions"], f"at most the {n} samples (each session takes some)"
+            )
+        return cls(
+            days=int(e["days"]),
+            params=str(e["params"]),
+            samples=int(e["samples"]),
+            spread=float(e["spread"]),
+            cost_terms=int(e["cost_terms"]),
+        )
+
+    def check_agent(self, cfg: dict) -> None:
+        if cfg["algo"]["name"] != "tutor":
+            raise ConfigError(
+                "algo", cfg["algo"]["name"], "env=epidemic runs algo=tutor: its controls are "
+                "tutors (tutor=epidemic_regional, epidemic_national, epidemic_lockdown, "
+                "epidemic_open)",
+            )  # fmt: skip
+
+    def check_tutor(self, tutor, cfg: dict) -> None:
+        if not all(hasattr(tutor, a) for a in ("reset", "flux_factor", "cuts_fluxes")):
+            raise ConfigError(
+                "tutor._target_", cfg["tutor"]["_target_"],
+                "a control of ctrl_bench.scenarios.epidemic (epidemic_regional, ...): it "
+                "decides lockdowns from ICU ratios",
+            )  # fmt: skip
+
+    def _share(self, spec, session: int) -> slice:
+        n = self.samples if self.spread > 0 else 1
+        bounds = np.linspace(0, n, spec.sessions + 1).round().astype(int)
+        return slice(int(bounds[session]), int(bounds[session + 1]))
+
+    def run_tabular(self, spec, session, seed, progress=None) -> dict:
+        """Session ``session``'s share of the samples, a year each under the tutor."""
+        data = load_data()
+        p = sample_parameters(data, self.params, self.samples, self.spread, seed=spec.seed)
+        part = self._share(spec, session)
+        year = simulate(
+            data, {k: v[part] for k, v in p.items()}, self.make_tutor(spec.tutor),
+            days=self.days, cost_terms=self.cost_terms,
+        )  # fmt: skip
+        n = part.stop - part.start
+        m = year.metrics
+        table = np.column_stack([np.arange(part.start, part.stop), m[list(METRICS)].to_numpy()])
+        if progress is not None:
+            progress(session, spec.episodes)
+        return {
+            "session": session,
+            "samples": table,
+            "daily_sum": np.stack([year.mean[k] * n for k in SHARES], axis=-1),
+            "daily_sumsq": np.stack([year.mean_sq[k] * n for k in SHARES], axis=-1),
+            "count": np.array(n),
+        }
+
+    def fits(self, saved: dict, spec) -> bool:
+        if not {"samples", "daily_sum", "daily_sumsq", "count"} <= set(saved):
+            return False
+        M = load_data().M
+        return (
+            saved["daily_sum"].shape == (self.days, M, len(SHARES))
+            and saved["samples"].ndim == 2
+            and saved["samples"].shape[1] == 1 + len(METRICS)
+        )
+
+    def records(self, session: int, result: dict) -> dict:
+        """``samples.csv`` and ``daily.csv`` rows of one session."""
+        rows = result["samples"]
+        samples = pd.DataFrame(rows[:, 1:], columns=list(METRICS))
+        samples.insert(0, "sample", rows[:, 0].astype(np.int64))
+        samples.insert(0, "session", session)
+        for k in ("days_over_capacity", "regions_over_capacity"):
+            samples[k] = samples[k].astype(np.int64)
+        days, M, _ = result["daily_sum"].shape
+        regions = load_data().regions
+        daily = pd.DataFrame(
+            {
+                "session": session,
+                "day": np.repeat(np.arange(days), M),
+                "region": np.tile(regions, days),
+                "count": int(result["count"]),
+            }
+        )
+        for j, k in enumerate(SHARES):
+            daily[f"{k}_sum"] = result["daily_sum"][:, :, j].ravel()
+            daily[f"{k}_sumsq"] = result["daily_sumsq"][:, :, j].ravel()
+        return {"samples.csv": samples, "daily.csv": daily}

@@ -1,0 +1,3 @@
+# env=epidemic's default control: the regional feedback (6.11); see epidemic_*.yaml for the others.
+defaults:
+  - epidemic_regional

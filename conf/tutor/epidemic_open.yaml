@@ -1,0 +1,3 @@
+# No measures: every region open all year.
+_target_: ctrl_bench.scenarios.epidemic.epidemic_open
+name: open
