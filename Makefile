@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint bench bench-compare reproduce reproduce-deep reproduce-car reproduce-beyond tables demo clean
+.PHONY: install test lint bench bench-compare reproduce reproduce-deep reproduce-car reproduce-beyond reproduce-epidemic tables demo clean
 
 install: $(STAMP)
 
@@ -26,6 +26,7 @@ bench: install
 	$(BIN)/python bench/bench_engines.py
 	$(BIN)/python bench/bench_ctdqn.py
 	$(BIN)/python bench/bench_carracing.py
+	$(BIN)/python bench/bench_epidemic.py
 
 # The fast engine and CT-DQN's overhead of this checkout against commit REV, side by side.
 bench-compare: install
@@ -45,10 +46,15 @@ tables: install
 	bash results/build_herding.sh
 	bash results/build_carracing.sh
 	bash results/build_beyond.sh
+	bash results/build_epidemic.sh
 
 # Tables 5.5-5.8 (DQN / CT-DQN): minutes for the pendulum, hours of CPU for the lander.
 reproduce-deep: install
 	bash results/reproduce_deep.sh
+
+# Chapter 6: Table 6.2 at 10,000 samples for every reading of the thesis's gaps (minutes).
+reproduce-epidemic: install
+	bash results/reproduce_epidemic.sh
 
 # Beyond the thesis: CartPole-v1 and MountainCar-v0 with their tutors, S = 5 (about 30 minutes).
 reproduce-beyond: install

@@ -503,7 +503,8 @@ def find_sample_runs(root: Path) -> list[SampleRun]:
             continue
         samples = _read_csv(file, ["session", "sample", *SAMPLE_METRICS])
         _check_cells(file, samples)
-        daily_file = _results_file(path, "daily.csv", "the per-day records")
-        daily = _read_csv(daily_file, ["session", "day", "region", "count"])
+        daily = None  # the per-day sums (figures); a packed run keeps only samples.csv
+        if (path / "daily.csv").exists():
+            daily = _read_csv(path / "daily.csv", ["session", "day", "region", "count"])
         runs.append(SampleRun(path, load_config(cfg), samples, daily))
     return runs

@@ -221,7 +221,7 @@ def _check_pool(label: str, df: pd.DataFrame) -> None:
 
 
 def paper_values() -> pd.DataFrame:
-    """The thesis's printed values of Tables 5.1-5.4 (our transcription)."""
+    """The thesis's printed values of Tables 5.1-5.10 and 6.2 (our transcription)."""
     with resources.files("ctrl_bench").joinpath("data/thesis_tables.csv").open() as f:
         return pd.read_csv(f, dtype={"table": str})
 
@@ -685,7 +685,8 @@ def render_epidemic(root: Path, fmt: str = "md", paper: bool = False) -> str:
                 )
         lines.append(cells)
     n = int(tidy["n"].iloc[0])
-    params, c_min = tidy["params"].iloc[0], tidy["c_min"].iloc[0]
+    params = tidy["params"].iloc[0]
+    c_min = next((c for c in tidy["c_min"] if c is not None and not pd.isna(c)), "-")
     caption = (f"Table 6.2: the scenarios over one year, mean ± std over {n} samples "
                f"(env.params={params}, regional and national C_min = {c_min}).")  # fmt: skip
     return _layout(header, lines, caption, fmt)

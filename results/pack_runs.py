@@ -6,7 +6,8 @@ Every finished run directory under SRC (its run.json says so) is copied to the s
 path under DEST, replacing an earlier copy of it (other runs already under DEST stay):
 config.yaml, run.json, control.csv and tracks.csv as they are; episodes.csv, greedy.csv and
 first_episode.csv gzip-compressed (6 significant digits; tables and figures are rebuilt from
-this copy).
+this copy); the epidemic's samples.csv gzip-compressed at 10 significant digits, its daily.csv
+left out (rerun the run to have it).
 """
 
 import json
@@ -21,7 +22,8 @@ def main(src: Path, dest: Path) -> None:
     for run_json in sorted(src.rglob("run.json")):
         run = run_json.parent
         status = json.loads(run_json.read_text()).get("status", "finished")
-        if status != "finished" or not (run / "episodes.csv").exists():
+        records = (run / "episodes.csv").exists() or (run / "samples.csv").exists()
+        if status != "finished" or not records:
             print(f"{run}: not finished ({status}), not packed", file=sys.stderr)
             continue  # run.json is written when a run starts: only a finished one is packed
         out = dest / run.relative_to(src)
@@ -40,6 +42,13 @@ def main(src: Path, dest: Path) -> None:
                 float_format="%.6g",
                 compression={"method": "gzip", "compresslevel": 9, "mtime": 0},
             )
+        if (run / "samples.csv").exists():  # the epidemic's Monte Carlo: per-sample metrics
+            pd.read_csv(run / "samples.csv").to_csv(
+                out / "samples.csv.gz",
+                index=False,
+                float_format="%.10g",
+                compression={"method": "gzip", "compresslevel": 9, "mtime": 0},
+            )  # its daily.csv (the per-day sums, about 1 MB a run compressed) stays behind
         print(out)
 
 

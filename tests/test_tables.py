@@ -133,8 +133,10 @@ def test_figures_from_runs(runs, tmp_path):
 
 def test_paper_values_cover_tables_5_1_to_5_4():
     p = tables.paper_values()
-    assert set(p["table"]) == {f"5.{i}" for i in range(1, 11)}
-    assert len(p) == 7 * 3 + 6 * 3 + 7 * 2 + 6 * 2 + 4 * 3 * 4 + 2 + 2
+    assert set(p["table"]) == {f"5.{i}" for i in range(1, 11)} | {"6.2"}
+    chapter5 = p[p["table"] != "6.2"]
+    assert len(chapter5) == 7 * 3 + 6 * 3 + 7 * 2 + 6 * 2 + 4 * 3 * 4 + 2 + 2
+    assert len(p[p["table"] == "6.2"]) == 3 * 6  # three scenarios, six metrics
     row = p[(p["table"] == "5.1") & (p["algorithm"] == "CTQL") & (p["metric"] == "E_t")]
     assert (row["mean"].iloc[0], row["std"].iloc[0]) == (2028, 241)
 
