@@ -487,7 +487,9 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--baseline", help="study: the algo of the row the others are tested against")
     t.add_argument("--output", "-o", type=Path, help="write to this file instead of stdout")
     p = sub.add_parser("plot", help="draw a thesis figure from run directories")
-    p.add_argument("figure", choices=sorted(plots.FIGURES), help="figure number")
+    p.add_argument(
+        "figure", choices=sorted([*plots.FIGURES, *plots.EPIDEMIC_FIGURES]), help="figure number"
+    )
     p.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
     p.add_argument("--output", "-o", type=Path, help="PNG file (default: fig<N>.png in --runs)")
     g = sub.add_parser("progress", help="how far saved sessions got (finished or checkpointed)")

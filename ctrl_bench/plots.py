@@ -318,6 +318,8 @@ def render(figure: str, root: Path, output: Path | None = None) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if figure in EPIDEMIC_FIGURES:
+        return _render_epidemic(figure, Path(root), output)
     runs = [] if figure in NEEDS_NO_RUNS else find_runs(Path(root))
     fig, ax = plt.subplots(figsize=(7, 4))
     try:
@@ -331,5 +333,100 @@ def render(figure: str, root: Path, output: Path | None = None) -> Path:
     output = Path(output) if output else Path(root) / f"fig{figure.replace('.', '_')}.png"
     output.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(output, dpi=120)
+    plt.close(fig)
+    return output
+
+
+# --- Chapter 6: the epidemic (runs of env=epidemic, their daily.csv) ---------------------------
+
+EPIDEMIC_COLOURS = {"I": "tab:blue", "Q": "m", "ICU": "r", "R": "g", "D": "k"}
+EPIDEMIC_LABELS = {"I": "infected", "Q": "quarantined", "ICU": "in ICU (0.1 H)",
+                   "R": "recovered", "D": "deceased"}  # fmt: skip
+
+
+def _epidemic_run(runs, tutor: str, figure: str):
+    found = [r for r in runs if r.config["env"].get("name") == "epidemic"
+             and r.config["tutor"].get("name") == tutor and r.daily is not None]  # fmt: skip
+    if not found:
+        raise TableError(f"no env=epidemic run of tutor {tutor} with daily.csv for Figure {figure}")
+    return found[0]
+
+
+def _epidemic_panel(ax, stats, region, shares, title, capacity=None):
+    rows = stats[stats["region"] == region]
+    day = rows["day"].to_numpy()
+    for k in shares:
+        m, s = rows[f"{k}_mean"].to_numpy(), rows[f"{k}_std"].to_numpy()
+        ax.plot(day, m, color=EPIDEMIC_COLOURS[k], lw=1, label=EPIDEMIC_LABELS[k])
+        low = np.maximum(m - 2 * s, 0.0)  # a share is never negative
+        ax.fill_between(day, low, m + 2 * s, color=EPIDEMIC_COLOURS[k], alpha=0.25, lw=0)
+    if capacity is not None:
+        ax.axhline(capacity, color="k", ls="--", lw=0.8, label="ICU capacity T^H / N")
+    ax.set_title(title, fontsize=8)
+    ax.tick_params(labelsize=6)
+    ax.grid(alpha=0.3)
+
+
+def _epidemic_grid(fig, run, shares, national_runs):
+    from ctrl_bench.results import daily_stats
+    from ctrl_bench.scenarios.epidemic import NATIONAL, load_data
+
+    data = load_data()
+    stats = daily_stats(run)
+    axes = fig.subplots(5, 5)
+    for ax in axes.flat[len(data.regions) + len(national_runs) :]:
+        ax.axis("off")
+    for i, region in enumerate(data.regions):
+        _epidemic_panel(axes.flat[i], stats, region, shares, region.capitalize(),
+                        data.icu_beds[i] / data.population[i])  # fmt: skip
+    for j, (title, r) in enumerate(national_runs):
+        ax = axes.flat[len(data.regions) + j]
+        _epidemic_panel(ax, daily_stats(r), NATIONAL, shares, title,
+                        data.icu_beds.sum() / data.population.sum())  # fmt: skip
+    axes.flat[0].legend(fontsize=5, loc="upper right")
+    n = int(run.samples.shape[0])
+    for ax in axes[-1]:
+        ax.set_xlabel("day from 3 May 2020", fontsize=6)
+    return n
+
+
+def fig_6_3(runs, fig):
+    """Intermittent regional measures: I, Q and ICU shares per region (mean ± 2 std over the
+    samples, the ICU capacity dashed), the country under them, and under national measures."""
+    regional = _epidemic_run(runs, "regional", "6.3")
+    national = _epidemic_run(runs, "national", "6.3")
+    n = _epidemic_grid(fig, regional, ("I", "Q", "ICU"),
+                       [("Italy, regional measures", regional),
+                        ("Italy, national measures", national)])  # fmt: skip
+    fig.suptitle(f"Figure 6.3: intermittent regional measures, mean ± 2 std over {n} samples",
+                 fontsize=10)  # fmt: skip
+
+
+def fig_6_4(runs, fig):
+    """National lockdown all year: every share per region and for the country."""
+    lockdown = _epidemic_run(runs, "lockdown", "6.4")
+    n = _epidemic_grid(fig, lockdown, ("I", "Q", "ICU", "R", "D"),
+                       [("Italy, national lockdown", lockdown)])  # fmt: skip
+    fig.suptitle(f"Figure 6.4: national lockdown, mean ± 2 std over {n} samples", fontsize=10)
+
+
+EPIDEMIC_FIGURES = {"6.3": fig_6_3, "6.4": fig_6_4}
+
+
+def _render_epidemic(figure: str, root: Path, output: Path | None) -> Path:
+    import matplotlib.pyplot as plt
+
+    from ctrl_bench.results import find_sample_runs
+
+    fig = plt.figure(figsize=(14, 11))
+    try:
+        EPIDEMIC_FIGURES[figure](find_sample_runs(root), fig)
+    except TableError as e:
+        plt.close(fig)
+        raise TableError(f"{root}: {e}") from None
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    output = Path(output) if output else root / f"fig{figure.replace('.', '_')}.png"
+    output.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(output, dpi=110)
     plt.close(fig)
     return output

@@ -503,8 +503,29 @@ def find_sample_runs(root: Path) -> list[SampleRun]:
             continue
         samples = _read_csv(file, ["session", "sample", *SAMPLE_METRICS])
         _check_cells(file, samples)
-        daily = None  # the per-day sums (figures); a packed run keeps only samples.csv
-        if (path / "daily.csv").exists():
-            daily = _read_csv(path / "daily.csv", ["session", "day", "region", "count"])
+        daily = None  # the per-day sums (figures); a packed run may keep only samples.csv
+        for name in ("daily.csv", "daily.csv.gz"):
+            if (path / name).exists():
+                daily = _read_csv(path / name, ["session", "day", "region", "count"])
+                break
         runs.append(SampleRun(path, load_config(cfg), samples, daily))
     return runs
+
+
+def daily_stats(run: SampleRun, shares=("I", "Q", "ICU", "R", "D")) -> pd.DataFrame:
+    """Mean and std over all of a run's samples of each share, per day and region, pooled
+    from its sessions' sums (``daily.csv``): columns day, region, then ``<share>_mean`` and
+    ``<share>_std`` (population std)."""
+    if run.daily is None:
+        raise TableError(f"{run.path}: no daily.csv (a packed run keeps only samples.csv)")
+    cols = [f"{k}_{w}" for k in shares for w in ("sum", "sumsq")]
+    missing = [c for c in cols if c not in run.daily.columns]
+    if missing:
+        raise TableError(f"{run.path}/daily.csv: no column {missing[0]}")
+    g = run.daily.groupby(["day", "region"], sort=True)[["count", *cols]].sum().reset_index()
+    out = g[["day", "region"]].copy()
+    for k in shares:
+        mean = g[f"{k}_sum"] / g["count"]
+        out[f"{k}_mean"] = mean
+        out[f"{k}_std"] = np.sqrt(np.maximum(g[f"{k}_sumsq"] / g["count"] - mean**2, 0.0))
+    return out

@@ -1,13 +1,13 @@
 """Copy finished run directories into results/, compressing the per-episode table.
 
-    python results/pack_runs.py SRC DEST
+    python results/pack_runs.py SRC DEST [--daily]
 
 Every finished run directory under SRC (its run.json says so) is copied to the same relative
 path under DEST, replacing an earlier copy of it (other runs already under DEST stay):
 config.yaml, run.json, control.csv and tracks.csv as they are; episodes.csv, greedy.csv and
 first_episode.csv gzip-compressed (6 significant digits; tables and figures are rebuilt from
 this copy); the epidemic's samples.csv gzip-compressed at 10 significant digits, its daily.csv
-left out (rerun the run to have it).
+(6 significant digits) only with --daily.
 """
 
 import json
@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 
 
-def main(src: Path, dest: Path) -> None:
+def main(src: Path, dest: Path, daily: bool = False) -> None:
     for run_json in sorted(src.rglob("run.json")):
         run = run_json.parent
         status = json.loads(run_json.read_text()).get("status", "finished")
@@ -48,9 +48,17 @@ def main(src: Path, dest: Path) -> None:
                 index=False,
                 float_format="%.10g",
                 compression={"method": "gzip", "compresslevel": 9, "mtime": 0},
-            )  # its daily.csv (the per-day sums, about 1 MB a run compressed) stays behind
+            )  # its daily.csv (the per-day sums, about 1 MB a run compressed): with --daily
+        if daily and (run / "daily.csv").exists():
+            pd.read_csv(run / "daily.csv").to_csv(
+                out / "daily.csv.gz",
+                index=False,
+                float_format="%.6g",
+                compression={"method": "gzip", "compresslevel": 9, "mtime": 0},
+            )
         print(out)
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]), Path(sys.argv[2]))
+    args = [a for a in sys.argv[1:] if a != "--daily"]
+    main(Path(args[0]), Path(args[1]), daily="--daily" in sys.argv[1:])

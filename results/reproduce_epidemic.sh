@@ -19,6 +19,7 @@ $BIN/ctrl-bench run -m experiment=table6_2 env.params=identified env.cost_terms=
   tutor=epidemic_regional,epidemic_national tutor.c_min=0.1 out=$RAW/identified_cmin0.1_cost2/intermittent
 cp -r $RAW/identified_cmin0.05/lockdown $RAW/identified_cmin0.1_cost2/
 for d in $RAW/*/; do
-  $BIN/python results/pack_runs.py "$d" results/epidemic/runs/$(basename "$d") > /dev/null
+  daily=$([ "$(basename "$d")" = identified_cmin0.05 ] && echo --daily || true)  # the figures'
+  $BIN/python results/pack_runs.py "$d" results/epidemic/runs/$(basename "$d") $daily > /dev/null
 done
 bash results/build_epidemic.sh

@@ -199,7 +199,11 @@ def test_env_epidemic_runs_from_the_command_line_and_builds_table_6_2(tmp_path):
     samples = pd.read_csv(tmp_path / "runs" / "epidemic_regional" / "samples.csv")
     assert sorted(samples["sample"]) == list(range(12)) and set(samples["session"]) == {0, 1}
     daily = pd.read_csv(tmp_path / "runs" / "epidemic_regional" / "daily.csv")
-    assert len(daily) == 2 * 40 * 20 and daily.groupby("day")["count"].sum().eq(12 * 20).all()
+    assert len(daily) == 2 * 40 * 21 and daily.groupby("day")["count"].sum().eq(12 * 21).all()
+    italy = daily[daily["region"] == "italy"].groupby("day")[["D_sum", "count"]].sum()
+    np.testing.assert_allclose(  # the country's deaths share on the last day, per sample
+        italy["D_sum"].iloc[-1] / 12, (samples["total_deaths"] / 60359546).mean(), rtol=1e-8
+    )
     text = tables.render("6.2", tmp_path / "runs", paper=True)
     assert "| Intermittent regional |" in text and "| National lockdown |" in text
     assert "610480" in text  # the thesis's lockdown cost beside ours

@@ -40,6 +40,7 @@ COMPARTMENTS = ("S", "I", "Q", "H", "D", "R")
 RATES = ("alpha", "psi", "kappa_H", "kappa_Q", "eta_Q", "eta_H")  # sampled, with I0 (A.2)
 PARAMETER_SETS = {"thesis": "", "identified": "_ph2"}  # column suffix in regions.csv
 SHARES = ("I", "Q", "ICU", "R", "D")  # the daily records: shares of each region's population
+NATIONAL = "italy"  # daily.csv's row of the whole country (sums over the regions / N)
 METRICS = ("total_cases", "total_deaths", "max_hospitalized", "days_over_capacity",
            "regions_over_capacity", "economic_cost_meur")  # fmt: skip
 
@@ -322,6 +323,8 @@ class Year:
     mean: dict  # name -> (days, M)
     std: dict
     mean_sq: dict  # the mean of the squares, for pooling chunks of samples exactly
+    national_mean: dict  # name -> (days,): the country's share (sums over the regions / N)
+    national_mean_sq: dict
 
 
 class Table62:
@@ -402,13 +405,18 @@ def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -
     shares = SHARES
     s1 = {k: np.zeros((days, M)) for k in shares}
     s2 = {k: np.zeros((days, M)) for k in shares}
+    n1 = {k: np.zeros(days) for k in shares}
+    n2 = {k: np.zeros(days) for k in shares}
 
     def note(t, x):
         table.day(x)
         for k in shares:
-            v = (ICU_SHARE * x["H"] if k == "ICU" else x[k]) / pop
+            count = ICU_SHARE * x["H"] if k == "ICU" else x[k]
+            v = count / pop
             s1[k][t] = v.mean(axis=0)
             s2[k][t] = (v * v).mean(axis=0)
+            w = count.sum(axis=1) / pop.sum()
+            n1[k][t], n2[k][t] = w.mean(), (w * w).mean()
 
     note(0, x)
     for t in range(days - 1):
@@ -422,7 +430,8 @@ def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -
         flux_locked, locked = locked, decided
         note(t + 1, x)
     std = {k: np.sqrt(np.maximum(s2[k] - s1[k] ** 2, 0.0)) for k in shares}
-    return Year(last=x, metrics=table.result(), mean=s1, std=std, mean_sq=s2)
+    return Year(last=x, metrics=table.result(), mean=s1, std=std, mean_sq=s2,
+                national_mean=n1, national_mean_sq=n2)  # fmt: skip
 
 
 def population_total(x: dict) -> np.ndarray:
@@ -560,7 +569,8 @@ class Epidemic(Scenario):
     share of the one hypercube drawn from the run's seed), so sessions run in parallel and a
     stopped run resumes; each leaves its rows of ``samples.csv`` (Table 6.2's metrics per
     sample) and ``daily.csv`` (per day and region, the sum and sum of squares over its samples
-    of each share in :data:`SHARES`, for means and stds across all samples).
+    of each share in :data:`SHARES`, for means and stds across all samples; region
+    :data:`NATIONAL` is the country's).
 
     :param days: the horizon, one step a day (365)
     :param params: ``identified`` or ``thesis`` (:data:`PARAMETER_SETS`)
@@ -642,8 +652,14 @@ class Epidemic(Scenario):
         return {
             "session": session,
             "samples": table,
-            "daily_sum": np.stack([year.mean[k] * n for k in SHARES], axis=-1),
-            "daily_sumsq": np.stack([year.mean_sq[k] * n for k in SHARES], axis=-1),
+            "daily_sum": np.stack(
+                [np.column_stack([year.mean[k], year.national_mean[k]]) * n for k in SHARES],
+                axis=-1,
+            ),
+            "daily_sumsq": np.stack(
+                [np.column_stack([year.mean_sq[k], year.national_mean_sq[k]]) * n for k in SHARES],
+                axis=-1,
+            ),
             "count": np.array(n),
         }
 
@@ -652,7 +668,7 @@ class Epidemic(Scenario):
             return False
         M = load_data().M
         return (
-            saved["daily_sum"].shape == (self.days, M, len(SHARES))
+            saved["daily_sum"].shape == (self.days, M + 1, len(SHARES))
             and saved["samples"].ndim == 2
             and saved["samples"].shape[1] == 1 + len(METRICS)
         )
@@ -666,7 +682,7 @@ class Epidemic(Scenario):
         for k in ("days_over_capacity", "regions_over_capacity"):
             samples[k] = samples[k].astype(np.int64)
         days, M, _ = result["daily_sum"].shape
-        regions = load_data().regions
+        regions = (*load_data().regions, NATIONAL)
         daily = pd.DataFrame(
             {
                 "session": session,
