@@ -234,3 +234,17 @@ def test_bad_epidemic_input_is_one_line(args, key, tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"{key}=" in err, err
+
+
+def test_figures_6_3_and_6_4_are_drawn_from_the_runs(tmp_path):
+    from ctrl_bench import cli, plots
+
+    base = ["env=epidemic", "algo=tutor", "env.samples=6", "env.days=30", "sessions=1",
+            "episodes=1", "jobs=1"]  # fmt: skip
+    for tutor in ("epidemic_regional", "epidemic_national", "epidemic_lockdown"):
+        assert cli.main(["run", *base, f"tutor={tutor}", f"out={tmp_path}/runs/{tutor}"]) == 0
+    for figure in ("6.3", "6.4"):
+        out = plots.render(figure, tmp_path / "runs", tmp_path / f"fig{figure}.png")
+        assert out.stat().st_size > 10_000
+    with pytest.raises(plots.TableError, match="tutor national"):
+        plots.render("6.3", tmp_path / "runs" / "epidemic_regional", tmp_path / "x.png")
