@@ -21,7 +21,7 @@ import pandas as pd
 import yaml
 
 from ctrl_bench.records import CONTROL_COLUMNS, EPISODE_COLUMNS, GREEDY_COLUMNS, TRACK_COLUMNS
-from ctrl_bench.rundir import IGNORED_FOR_RESUME, key_defaults
+from ctrl_bench.rundir import IGNORED_FOR_RESUME, dotted, key_defaults
 
 
 class TableError(ValueError):
@@ -190,13 +190,8 @@ def _is_number(v) -> bool:
         return False
 
 
-def _get(config: dict, dotted: str, default=_MISSING):
-    node = config
-    for part in dotted.split("."):
-        if not isinstance(node, dict) or part not in node:
-            return default
-        node = node[part]
-    return node
+def _get(config: dict, key: str, default=_MISSING):
+    return dotted(config, key, default)
 
 
 def _short(v) -> str:

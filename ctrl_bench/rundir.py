@@ -212,7 +212,7 @@ def fingerprint(config: dict, session: int, seed) -> str:
     legacy = LEGACY_TARGETS.get(name) if isinstance(name, str) else None
     if legacy is not None:  # a thesis scenario and its own tutor: as before they were named
         named = {"env._target_": legacy[0], "tutor._target_": legacy[1]}
-        cfg = without(cfg, [k for k, v in named.items() if _dotted(cfg, k) == v])
+        cfg = without(cfg, [k for k, v in named.items() if dotted(cfg, k) == v])
     what = {
         "config": _canonical(cfg),
         "session": int(session),
@@ -222,10 +222,11 @@ def fingerprint(config: dict, session: int, seed) -> str:
     return hashlib.sha256(blob).hexdigest()[:32]
 
 
-def _dotted(config: dict, key: str):
+def dotted(config: dict, key: str, default=None):
+    """The value at dotted ``key`` of a nested config, or ``default`` where it is missing."""
     node = config
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
-            return None
+            return default
         node = node[part]
     return node

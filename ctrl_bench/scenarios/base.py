@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import ClassVar
 
+import gymnasium as gym
 import numpy as np
 import pandas as pd
 
@@ -144,3 +145,30 @@ class Grid:
                 i = int(math.floor((x - lo) / (hi - lo) * n))
             s = s * n + min(max(i, 0), n - 1)
         return s
+
+
+class GoalReturn(gym.Wrapper):
+    """Any env with the goal condition the runner records: ``info["goal"]`` at an episode's
+    last step, true when its return reached ``goal_return`` (false without one).
+
+    Spaces, rewards, starts and ends are the wrapped env's own.
+
+    :param env: the env
+    :param goal_return: the return an episode must reach; None: no goal condition
+    """
+
+    def __init__(self, env, goal_return: float | None = None):
+        super().__init__(env)
+        self.goal_return = goal_return
+        self._ret = 0.0
+
+    def reset(self, *, seed=None, options=None):
+        self._ret = 0.0
+        return super().reset(seed=seed, options=options)
+
+    def step(self, action):
+        obs, r, terminated, truncated, info = self.env.step(action)
+        self._ret += float(r)
+        if terminated or truncated:
+            info["goal"] = self.goal_return is not None and self._ret >= self.goal_return
+        return obs, r, terminated, truncated, info

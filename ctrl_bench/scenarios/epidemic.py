@@ -18,7 +18,6 @@ scenario wiring (``env=epidemic``), the table, the figures and a gymnasium env b
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -437,13 +436,6 @@ def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -
 def population_total(x: dict) -> np.ndarray:
     """S + I + Q + H + D + R over the regions, per sample."""
     return sum(x[k] for k in COMPARTMENTS).sum(axis=1)
-
-
-def check_rates(p: dict) -> None:
-    """(6.9): gamma + alpha_i + psi_i <= 1 for every sample and region."""
-    worst = float(np.max(GAMMA + p["alpha"] + p["psi"]))
-    if worst > 1.0 + 1e-12 or not math.isfinite(worst):
-        raise ValueError(f"gamma + alpha + psi reaches {worst:g} > 1: (6.9) does not hold")
 
 
 # --- the gymnasium env: one sample of the model as a control problem ---------------------------

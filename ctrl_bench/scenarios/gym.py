@@ -22,7 +22,7 @@ import numpy as np
 from ctrl_bench import metrics, records
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.checks import ConfigError, get, is_int, is_real, real
-from ctrl_bench.scenarios.base import Grid, Scenario, check_finite, raw
+from ctrl_bench.scenarios.base import GoalReturn, Grid, Scenario, check_finite, raw
 
 
 def make(env_id: str, kwargs: dict, steps: int | None = None):
@@ -295,30 +295,3 @@ def _grid(value, dims: int | None) -> Grid | None:
         )
         raise ConfigError("env.grid", value, what)
     return Grid(tuple((float(lo), float(hi), int(n)) for lo, hi, n in value))
-
-
-class GoalReturn(gym.Wrapper):
-    """Any env with the goal condition the runner records: ``info["goal"]`` at an episode's
-    last step, true when its return reached ``goal_return`` (false without one).
-
-    Spaces, rewards, starts and ends are the wrapped env's own.
-
-    :param env: the env
-    :param goal_return: the return an episode must reach; None: no goal condition
-    """
-
-    def __init__(self, env, goal_return: float | None = None):
-        super().__init__(env)
-        self.goal_return = goal_return
-        self._ret = 0.0
-
-    def reset(self, *, seed=None, options=None):
-        self._ret = 0.0
-        return super().reset(seed=seed, options=options)
-
-    def step(self, action):
-        obs, r, terminated, truncated, info = self.env.step(action)
-        self._ret += float(r)
-        if terminated or truncated:
-            info["goal"] = self.goal_return is not None and self._ret >= self.goal_return
-        return obs, r, terminated, truncated, info

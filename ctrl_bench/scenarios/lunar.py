@@ -17,7 +17,7 @@ import numpy as np
 
 from ctrl_bench.checks import ConfigError, get, is_matrix, real
 from ctrl_bench.scenarios import ReplayableReset
-from ctrl_bench.scenarios.base import Scenario, TutorSpec
+from ctrl_bench.scenarios.base import GoalReturn, Scenario, TutorSpec
 
 # LunarLander-v3's actions. Its "left orientation engine" (1) pushes the lander towards -x and
 # its "right orientation engine" (3) towards +x (checked in the tests).
@@ -127,7 +127,7 @@ class Lunar(Scenario):
         return {"k_s": k_s, "e_s": e_s, "J_greedy": ret}, traj
 
 
-class LunarEnv(ReplayableReset, gym.Wrapper):
+class LunarEnv(ReplayableReset, GoalReturn):
     """LunarLander-v3 as the agents see it, with the thesis's goal condition (3.3.2, 5.4.3).
 
     ## Action space
@@ -163,18 +163,11 @@ class LunarEnv(ReplayableReset, gym.Wrapper):
     """
 
     def __init__(self, steps: int, goal_return: float = GOAL_RETURN):
-        super().__init__(gym.make("LunarLander-v3", max_episode_steps=steps))
-        self.goal_return = float(goal_return)
-
-    def reset(self, *, seed=None, options=None):
-        self._ret = 0.0
-        return super().reset(seed=seed, options=options)
+        super().__init__(gym.make("LunarLander-v3", max_episode_steps=steps), float(goal_return))
 
     def step(self, action):
-        obs, r, terminated, truncated, info = self.env.step(action)
-        self._ret += float(r)
+        obs, r, terminated, truncated, info = super().step(action)  # info["goal"] at the end
         if terminated or truncated:
-            info["goal"] = self._ret >= self.goal_return
             info["landed"] = bool(terminated and landed(self.env))
         return obs, r, terminated, truncated, info
 
