@@ -31,6 +31,10 @@ from ctrl_bench.results import (
 )
 
 ALPHA = 0.05  # significance level of the bold marks
+LOWER_IS_BETTER = ("E_t", "k_s", "e_s", "e_s_over_xmax")  # P(better) reads these downwards
+# times to an event that may never come: censored at the budget (E episodes, N steps)
+CENSORED_AT = {"E_t": "episodes", "k_s": "steps"}
+STATS = ("welch", "full")  # how much a Markdown table shows; the CSV always holds everything
 
 
 @dataclass(frozen=True)
@@ -245,7 +249,8 @@ def build(table: str, root: Path) -> pd.DataFrame:
             values = _values(df, col)
             mean, std, n = stats.mean_std(values)
             p = None
-            if base is not None and key != (spec.baseline, None) and col in base:
+            compared = base is not None and key != (spec.baseline, None) and col in base
+            if compared:
                 p = stats.welch_p(values, _values(base, col))
             pap = paper[(paper["algorithm"] == LABELS.get(algo, algo)) & (paper["metric"] == col)]
             if omega is None:
@@ -264,13 +269,100 @@ def build(table: str, root: Path) -> pd.DataFrame:
                     "std": std,
                     "p_value": p,
                     "significant": p is not None and p < ALPHA,
+                    **intervals(col, df, base if compared else None),
                     "thesis_printed": bool(len(pap)),
                     "thesis_mean": pap["mean"].iloc[0] if len(pap) else None,
                     "thesis_std": pap["std"].iloc[0] if len(pap) else None,
                     "thesis_bold": bool(pap["bold"].iloc[0]) if len(pap) else False,
                 }
             )
-    return pd.DataFrame(lines)
+    return thesis_power(pd.DataFrame(lines), (spec.baseline, None))
+
+
+def intervals(col: str, df: pd.DataFrame, base: pd.DataFrame | None) -> dict:
+    """A cell's interval estimates (:mod:`ctrl_bench.stats`): against the baseline's sessions
+    ``base`` (None for the baseline row itself, or where there is none) the difference of means
+    with its bootstrap and Welch 95% intervals, P(better) with its interval and the smallest
+    difference Welch's test detects at 80% power; for every row the interquartile mean (S >= 4)
+    and, for E_t and k_s, the Kaplan-Meier median with sessions censored at the budget and the
+    log-rank p against the baseline."""
+    values = _values(df, col)
+    lower = col in LOWER_IS_BETTER
+    out = dict.fromkeys(INTERVAL_COLUMNS)
+    out["better"] = "lower" if lower else "higher"
+    out["iqm"] = stats.iqm(values)
+    out["iqm_ci_low"], out["iqm_ci_high"] = stats.iqm_ci(values) or (None, None)
+    censor = _censor_at(col, df)
+    if col in CENSORED_AT:
+        out["censor_at"] = censor
+        out["censored"] = int(pd.isna(pd.Series(values, dtype=float)).sum())
+        out["km_median"] = stats.km_median(values, censor)
+    if base is None:
+        return out
+    ref = _values(base, col)
+    m, s, n = stats.mean_std(values)
+    bm, bs, bn = stats.mean_std(ref)
+    if m is not None and bm is not None:
+        out["diff"] = m - bm
+    out["diff_ci_low"], out["diff_ci_high"] = stats.diff_ci(values, ref) or (None, None)
+    out["welch_ci_low"], out["welch_ci_high"] = stats.welch_ci(values, ref) or (None, None)
+    a, b = values, ref
+    if col in CENSORED_AT:  # a session that never got there is slower than every one that did
+        a, b = _beyond_budget(values, ref, censor, _censor_at(col, base))
+    out["p_better"] = stats.p_better(a, b, lower)
+    ci = stats.p_better_ci(a, b, lower) or (None, None)
+    out["p_better_ci_low"], out["p_better_ci_high"] = ci
+    out["min_detectable_80"] = stats.min_detectable(s, n, bs, bn)
+    if col in CENSORED_AT:
+        out["logrank_p"] = stats.logrank_p(values, ref, censor, _censor_at(col, base))
+    return out
+
+
+INTERVAL_COLUMNS = ("better", "diff", "diff_ci_low", "diff_ci_high", "welch_ci_low",
+                    "welch_ci_high", "p_better", "p_better_ci_low", "p_better_ci_high", "iqm",
+                    "iqm_ci_low", "iqm_ci_high", "km_median", "censored", "censor_at",
+                    "logrank_p", "min_detectable_80")  # fmt: skip
+
+
+def _beyond_budget(a, b, budget_a, budget_b):
+    """Both samples with their missing values (no event within the budget) set above every
+    budget and every observed value, so that they rank last and tie with each other."""
+    a = pd.Series(a, dtype=float).to_numpy()
+    b = pd.Series(b, dtype=float).to_numpy()
+    seen = np.concatenate([a[~np.isnan(a)], b[~np.isnan(b)]])
+    top = max([x for x in (budget_a, budget_b) if x is not None] + list(seen) + [0.0]) + 1.0
+    return np.where(np.isnan(a), top, a), np.where(np.isnan(b), top, b)
+
+
+def _censor_at(col: str, df: pd.DataFrame) -> float | None:
+    """The budget a session without ``col`` ran out of: E for E_t, N for k_s (None if unset)."""
+    key = CENSORED_AT.get(col)
+    if key is None or key not in df or df[key].isna().all():
+        return None
+    return float(df[key].max())
+
+
+def thesis_power(tidy: pd.DataFrame, base_key) -> pd.DataFrame:
+    """Adds the thesis's printed difference from its baseline row and the S per row at which
+    Welch's test would detect it with 80% power, from its printed means and stds."""
+    tidy["thesis_diff"] = None
+    tidy["thesis_S_80"] = None
+    if "thesis_mean" not in tidy:
+        return tidy
+    algo, omega = base_key
+    base = tidy[(tidy["algorithm"] == algo) & tidy["omega"].isna()].set_index("metric")
+    for i, r in tidy.iterrows():
+        if r["metric"] not in base.index or (r["algorithm"] == algo and pd.isna(r["omega"])):
+            continue
+        b = base.loc[r["metric"]]
+        if pd.isna(r["thesis_mean"]) or pd.isna(b["thesis_mean"]):
+            continue
+        d = float(r["thesis_mean"]) - float(b["thesis_mean"])
+        tidy.at[i, "thesis_diff"] = d
+        s1, s2 = r["thesis_std"], b["thesis_std"]
+        if pd.notna(s1) and pd.notna(s2):
+            tidy.at[i, "thesis_S_80"] = stats.sessions_needed(d, float(s1), float(s2))
+    return tidy
 
 
 def _values(df: pd.DataFrame, col: str):
@@ -292,7 +384,110 @@ def _cell(mean, std, n, sessions, dec, bold, fmt) -> str:
     return f"**{text}**" if bold else text
 
 
-def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
+def _num(v, dec: int, sign: bool = False) -> str:
+    if v is None or pd.isna(v):
+        return "-"
+    return f"{v:+.{dec}f}" if sign else f"{v:.{dec}f}"
+
+
+def _interval(v, lo, hi, dec: int, sign: bool = False) -> str:
+    text = _num(v, dec, sign)
+    if text != "-" and lo is not None and pd.notna(lo):
+        text += f" [{_num(lo, dec, sign)}, {_num(hi, dec, sign)}]"
+    return text
+
+
+def _p(p) -> str:
+    return "-" if p is None or pd.isna(p) else f"{p:.2g}"
+
+
+def _stats_rows(tidy: pd.DataFrame, columns, paper: bool = False):
+    """The header and lines of the intervals table: one line per (row, metric)."""
+    has_iqm = bool(tidy["iqm"].notna().any())
+    has_km = bool(tidy["metric"].isin(list(CENSORED_AT)).any())
+    header = ["Algorithm", "Metric", "Δ vs baseline [bootstrap 95% CI]", "Welch 95% CI",
+              "Welch p", "P(better) [95% CI]"]  # fmt: skip
+    header += ["IQM [95% CI]"] * has_iqm + ["KM median (log-rank p)"] * has_km
+    header += ["Δ detectable (80%)"]
+    if paper:
+        header += ["thesis Δ", "S for thesis Δ"]
+    decimals = {col: dec for col, _head, dec in columns}
+    heads = {col: head for col, head, _dec in columns}
+    rows = []
+    for _, r in tidy[tidy["metric"].isin(list(decimals))].iterrows():
+        dec = decimals[r["metric"]]
+        pb = r["p_better"]
+        cells = [r["row"], heads[r["metric"]]]
+        cells.append(_interval(r["diff"], r["diff_ci_low"], r["diff_ci_high"], dec, sign=True))
+        lo, hi = r["welch_ci_low"], r["welch_ci_high"]
+        cells.append("-" if pd.isna(lo) else f"[{_num(lo, dec, True)}, {_num(hi, dec, True)}]")
+        cells.append(_p(r["p_value"]))
+        cells.append(_interval(pb, r["p_better_ci_low"], r["p_better_ci_high"], 2))
+        if has_iqm:
+            cells.append(_interval(r["iqm"], r["iqm_ci_low"], r["iqm_ci_high"], dec))
+        if has_km:
+            km = "-"
+            if r["metric"] in CENSORED_AT:
+                km = _num(r["km_median"], dec)
+                if km == "-" and r["n"] < r["sessions"]:
+                    km = f"> {_num(r['censor_at'], 0)}" if pd.notna(r["censor_at"]) else "-"
+                if pd.notna(r["logrank_p"]):
+                    km += f" ({_p(r['logrank_p'])})"
+            cells.append(km)
+        cells.append(_num(r["min_detectable_80"], dec))
+        if paper:
+            cells.append(_num(r.get("thesis_diff"), dec, sign=True))
+            s80 = r.get("thesis_S_80")
+            cells.append("-" if s80 is None or pd.isna(s80) else str(int(s80)))
+        rows.append(cells)
+    return header, rows
+
+
+def _stats_caption(base: str, tidy: pd.DataFrame, columns, paper: bool) -> str:
+    heads = {col: head for col, head, _dec in columns}
+    lower = [heads[c] for c in heads if c in LOWER_IS_BETTER]
+    text = (
+        f"Against {base}: Δ, the difference of means with its 95% percentile-bootstrap "
+        f"interval (sessions resampled within each row, {stats.RESAMPLES} resamples; below "
+        "S = 10 it is too narrow, see the README) and Welch's t interval (exact for normal "
+        "sessions at any S); Welch p; P(better), the probability that a session of the row "
+        "beats one of the baseline"
+        + (f" (lower is better for {', '.join(lower)})" if lower else "")
+        + ", with its bootstrap interval"
+        + (
+            f" ({', '.join(heads[c] for c in CENSORED_AT if c in heads)}: a session that never "
+            "got there ranks below every one that did)"
+            if any(c in heads for c in CENSORED_AT)
+            else ""
+        )
+        + "; "
+    )
+    if tidy["iqm"].notna().any():
+        text += "IQM, the interquartile mean across sessions (S >= 4); "
+    budgets = {"E_t": "E episodes", "k_s": "N steps"}
+    timed = [c for c in CENSORED_AT if c in heads]
+    if timed:
+        text += (
+            "KM median, the Kaplan-Meier median with sessions that never got there censored at "
+            "the budget ("
+            + ", ".join(f"{budgets[c]} for {heads[c]}" for c in timed)
+            + "; '> B': not reached by half of them within the budget B), and the log-rank p "
+            "against the baseline; "
+        )
+    text += "Δ detectable: the smallest difference Welch's test finds with 80% power at this S"
+    if paper:
+        text += "; S for thesis Δ: sessions per row needed to detect the thesis's printed Δ"
+    return text + "."
+
+
+def render(
+    table: str, root: Path, fmt: str = "md", paper: bool = False, stats_shown: str = "full"
+) -> str:
+    """A table as Markdown (``md``), LaTeX (``tex``) or the tidy CSV (``csv``, every column).
+    ``stats_shown``: ``welch`` (mean ± std, Welch's test as bold) or ``full`` (and a second
+    table of interval estimates, P(better), censored medians and power)."""
+    if stats_shown not in STATS:
+        raise TableError(f"stats={stats_shown!r}: choose one of {', '.join(STATS)}")
     if table == "mpql":
         return render_mpql(Path(root), fmt)
     if table == "herding":
@@ -312,9 +507,18 @@ def render(table: str, root: Path, fmt: str = "md", paper: bool = False) -> str:
     if any(col in POOLED for col, _h, _d in METRICS[spec.kind]):
         caption += (
             " Per track: the greedy returns on every evaluation track of every session pooled, "
-            "Welch's test on those."
+            "Welch's test (and the intervals) on those."
         )
-    return _layout(header, rows, caption, fmt)
+    text = _layout(header, rows, caption, fmt)
+    if stats_shown == "full":
+        header, rows = _stats_rows(tidy, METRICS[spec.kind], paper)
+        text += "\n" + _layout(
+            header,
+            rows,
+            _stats_caption(LABELS[spec.baseline], tidy, METRICS[spec.kind], paper),
+            fmt,
+        )
+    return text
 
 
 def _grid(tidy: pd.DataFrame, columns, fmt: str, paper: bool = False):
@@ -384,14 +588,17 @@ def _env_text(env: tuple[str, str | None]) -> str:
     return f"env.name={env[0]}" + (f", env.id={env[1]}" if env[1] is not None else "")
 
 
-def build_study(root: Path, baseline: str | None = None) -> pd.DataFrame:
-    """A tidy study table of the runs under ``root``, all of one env (``env.name``, and
-    ``env.id`` where set): one line per (row, metric) with mean, std, n, p-value of Welch's
-    test against the baseline row. ``baseline``: the algo of that row (its first row where
-    it has several omegas); by default dqn where there is one, else the first row. A metric
-    no session has (k_s and e_s on an env with no error signal) is left out."""
+def build_study(
+    root: Path, baseline: str | None = None, runs: list[Run] | None = None
+) -> pd.DataFrame:
+    """A tidy study table of the runs under ``root`` (or of ``runs``, found there), all of one
+    env (``env.name``, and ``env.id`` where set): one line per (row, metric) with mean, std, n,
+    p-value of Welch's test against the baseline row and the interval estimates of
+    :func:`intervals`. ``baseline``: the algo of that row (its first row where it has several
+    omegas); by default dqn where there is one, else the first row. A metric no session has
+    (k_s and e_s on an env with no error signal) is left out."""
     root = Path(root)
-    runs = find_runs(root)
+    runs = find_runs(root) if runs is None else runs
     if not runs:
         raise TableError(f"{root}: no runs")
     env = _env_of(runs[0])
@@ -417,8 +624,9 @@ def build_study(root: Path, baseline: str | None = None) -> pd.DataFrame:
             values = _values(df, col)
             mean, std, n = stats.mean_std(values)
             p = None
-            if key != base_key:
-                p = stats.welch_p(values, _values(groups[base_key], col))
+            ref = groups[base_key] if key != base_key else None
+            if ref is not None:
+                p = stats.welch_p(values, _values(ref, col))
             lines.append(
                 {
                     "env": env[1] if env[1] is not None else env[0],
@@ -434,6 +642,7 @@ def build_study(root: Path, baseline: str | None = None) -> pd.DataFrame:
                     "std": std,
                     "p_value": p,
                     "significant": p is not None and p < ALPHA,
+                    **intervals(col, df, ref),
                 }
             )
     tidy = pd.DataFrame(lines)
@@ -441,9 +650,18 @@ def build_study(root: Path, baseline: str | None = None) -> pd.DataFrame:
     return tidy[present].reset_index(drop=True)
 
 
-def render_study(root: Path, fmt: str = "md", baseline: str | None = None) -> str:
-    """:func:`build_study` as Markdown (``md``), LaTeX (``tex``) or the tidy CSV (``csv``)."""
-    tidy = build_study(Path(root), baseline)
+def render_study(
+    root: Path,
+    fmt: str = "md",
+    baseline: str | None = None,
+    stats_shown: str = "full",
+    runs: list[Run] | None = None,
+) -> str:
+    """:func:`build_study` as Markdown (``md``), LaTeX (``tex``) or the tidy CSV (``csv``);
+    ``stats_shown`` as in :func:`render`; ``runs``: as in :func:`build_study`."""
+    if stats_shown not in STATS:
+        raise TableError(f"stats={stats_shown!r}: choose one of {', '.join(STATS)}")
+    tidy = build_study(Path(root), baseline, runs)
     if fmt == "csv":
         return tidy.to_csv(index=False, float_format="%.6g")
     shown = set(tidy["metric"])
@@ -458,6 +676,9 @@ def render_study(root: Path, fmt: str = "md", baseline: str | None = None) -> st
         "exists."
     )
     table = _layout(header, rows, caption, fmt)
+    if stats_shown == "full":
+        header, rows = _stats_rows(tidy, columns)
+        table += "\n" + _layout(header, rows, _stats_caption(base, tidy, columns, False), fmt)
     return f"% {title}\n{table}" if fmt == "tex" else f"{title}\n\n{table}"
 
 

@@ -59,7 +59,7 @@ def _refused(proc, *needles):
 
 
 def _table(cli, root, table="5.1"):
-    return cli("table", table, "--runs", root)
+    return cli("table", table, "--runs", root, "--stats", "welch")  # the main table only
 
 
 # --- record counts -----------------------------------------------------------------------------

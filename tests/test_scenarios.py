@@ -353,7 +353,7 @@ def test_a_deep_table_shows_the_tutor_and_random_rows(tmp_path):
         out = tmp_path / "runs" / algo
         assert cli.main(["run", "env=lunar", f"algo={algo}", "steps=40", *TINY, *extra,
                          f"out={out}"]) == 0  # fmt: skip
-    text = tables.render("5.7", tmp_path / "runs")
+    text = tables.render("5.7", tmp_path / "runs", stats_shown="welch")
     rows = [line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ")]
     assert rows[1:] == ["DQN", "Tutor alone", "Random"]
 

@@ -206,3 +206,39 @@ def test_car_racing_tables_pool_the_evaluation_tracks(tmp_path):
     assert t9.loc[("DQN", "J_avg"), "thesis_mean"] == pytest.approx(363.7)
     md = tables.render("5.10", tmp_path, paper=True)
     assert "J^pi_g per track" in md and "728.0 ± 294.5" in md
+
+
+def test_tables_carry_interval_estimates_and_censored_times(runs):
+    tidy = tables.build("5.1", runs).set_index(["row", "metric"])
+    j = tidy.loc[("CTQL", "J_avg")]
+    assert j["diff"] == pytest.approx(9.0)
+    assert j["diff_ci_low"] <= 9.0 <= j["diff_ci_high"]
+    ci = st.ttest_ind([10.0, 11.0, 12.0], [1.0, 2.0, 3.0], equal_var=False).confidence_interval()
+    assert (j["welch_ci_low"], j["welch_ci_high"]) == pytest.approx((ci.low, ci.high))
+    assert j["p_better"] == 1.0 and j["better"] == "higher"
+    assert j["min_detectable_80"] == pytest.approx(stats.min_detectable(1.0, 3, 1.0, 3))
+    assert pd.isna(j["iqm"])  # S = 3: no interquartile mean
+    assert pd.isna(tidy.loc[("QL", "J_avg"), "diff"])  # the baseline has no difference
+    e = tidy.loc[("CTQL", "E_t")]
+    assert e["better"] == "lower" and e["censored"] == 1 and e["km_median"] == 11
+    assert e["logrank_p"] == pytest.approx(stats.logrank_p([11, 11, None], [11, 11, 11], 21, 21))
+    # P(better) ranks the session that never got there last: 6 ties of 9 pairs, 3 losses
+    assert e["p_better"] == pytest.approx(3 / 9)
+    # the thesis's own difference and the S its printed stds need to detect it
+    assert j["thesis_diff"] == pytest.approx(1195 - 1110)
+    assert j["thesis_S_80"] == stats.sessions_needed(85.0, 58.0, 39.0)
+    csv = tables.render("5.1", runs, fmt="csv").splitlines()[0]
+    for col in tables.INTERVAL_COLUMNS + ("thesis_diff", "thesis_S_80"):
+        assert col in csv.split(",")
+
+
+def test_stats_option_chooses_what_markdown_shows(runs, capsys):
+    full = tables.render("5.1", runs)
+    assert "Welch 95% CI" in full and "KM median" in full
+    assert "+9 [" in full  # CTQL's J_avg difference with its interval
+    welch = tables.render("5.1", runs, stats_shown="welch")
+    assert "Welch 95% CI" not in welch and welch in full
+    with pytest.raises(TableError, match="stats="):
+        tables.render("5.1", runs, stats_shown="bayes")
+    assert cli.main(["table", "5.1", "--runs", str(runs), "--stats", "welch"]) == 0
+    assert "KM median" not in capsys.readouterr().out
