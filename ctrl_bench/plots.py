@@ -9,6 +9,10 @@
 - 5.8 and 5.10: return per episode of DQN and CT-DQN, pendulum (window 10) and lander (100);
 - 5.9: the lander under the tutor alone and without control (no runs needed);
 - 5.12: return per episode of DQN and CT-DQN (omega = 0.05), car racing (window 50).
+
+The learning curves (4.1, 5.6, 5.7, 5.8, 5.10, 5.12) draw the mean across sessions with a band
+``band="std"`` (± one std across sessions, the default) or ``band="ci"`` (a 95% percentile
+bootstrap confidence interval of that mean, sessions resampled; see ``smoothed``).
 """
 
 from __future__ import annotations
@@ -31,13 +35,77 @@ from ctrl_bench.results import (
 
 WINDOW = 100  # moving average over the last 100 episodes (trailing window), as in the captions
 TUTORED_ROWS = [("ql", None), ("ctql", None), ("pctql", 0.01)]
+BANDS = ("std", "ci")
+BAND_TITLES = {"std": "mean ± std", "ci": "mean and 95% bootstrap CI"}
+CI_LEVEL = 0.95
+CI_RESAMPLES = 2000
+CI_SEED = 0  # every curve's resamples start from this seed: its band is the same whatever
+# other curves share the figure, and the figure is the same from one call to the next
+CI_CHUNK = 1 << 21  # at most this many bootstrap means (episodes x resamples) at once: 16 MiB
 
 
-def smoothed(episodes: pd.DataFrame, column: str, window: int = WINDOW) -> pd.DataFrame:
-    """Per session: trailing moving average of ``column``; then mean and std across sessions."""
+def _check_band(band):
+    if band not in BANDS:
+        raise TableError(f"band={band!r}: one of {', '.join(BANDS)}")
+
+
+def bootstrap_ci(
+    values: np.ndarray,
+    level: float = CI_LEVEL,
+    n_resamples: int = CI_RESAMPLES,
+    seed: int = CI_SEED,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Percentile bootstrap CI of the mean of each row of ``values`` (episodes x sessions).
+
+    Each resample draws the sessions (columns) with replacement, the same draw for every row:
+    the resample of a whole session's curve. NaN (an episode a session lacks) is left out of
+    the means, as ``DataFrame.mean`` does; a row with no value gets NaN bounds. The rows are
+    taken in chunks of at most ``CI_CHUNK`` means, so memory stays bounded whatever the
+    number of episodes. With one session every resample is that session: zero width.
+    """
+    x = np.asarray(values, dtype=float)
+    n_rows, n = x.shape
+    low, high = np.full(n_rows, np.nan), np.full(n_rows, np.nan)
+    if n == 0:
+        return low, high
+    rng = np.random.default_rng(seed)
+    # counts[b, j]: how many times resample b drew session j; its means: x @ counts[b] / n
+    draws = rng.integers(0, n, size=(n_resamples, n))
+    counts = np.zeros((n_resamples, n))
+    np.add.at(counts, (np.arange(n_resamples)[:, None], draws), 1.0)
+    q = [50 * (1 - level), 50 * (1 + level)]
+    step = max(1, CI_CHUNK // n_resamples)
+    for i in range(0, n_rows, step):
+        chunk = x[i : i + step]
+        seen = ~np.isnan(chunk)
+        if seen.all():
+            means = chunk @ (counts.T / n)
+            low[i : i + step], high[i : i + step] = np.percentile(means, q, axis=1)
+            continue
+        with np.errstate(invalid="ignore", divide="ignore"):
+            means = (np.where(seen, chunk, 0.0) @ counts.T) / (seen @ counts.T)
+        # a row with no value keeps NaN bounds; in the others, a resample that drew only
+        # missing sessions has no mean (NaN): nanpercentile leaves it out
+        rows = seen.any(axis=1)
+        if rows.any():
+            bounds = np.nanpercentile(means[rows], q, axis=1)
+            low[i : i + step][rows], high[i : i + step][rows] = bounds
+    return low, high
+
+
+def smoothed(
+    episodes: pd.DataFrame, column: str, window: int = WINDOW, band: str = "std"
+) -> pd.DataFrame:
+    """Per session: trailing moving average of ``column``; then mean and std across sessions,
+    indexed by episode. ``band="ci"`` adds ``ci_low`` and ``ci_high``, the 95% bootstrap CI of
+    that mean (``bootstrap_ci``; zero width with one session)."""
+    _check_band(band)
     wide = episodes.pivot(index="episode", columns="session", values=column).sort_index()
     ma = wide.rolling(window, min_periods=1).mean()
-    return pd.DataFrame({"mean": ma.mean(axis=1), "std": ma.std(axis=1, ddof=1).fillna(0.0)})
+    out = pd.DataFrame({"mean": ma.mean(axis=1), "std": ma.std(axis=1, ddof=1).fillna(0.0)})
+    if band == "ci":
+        out["ci_low"], out["ci_high"] = bootstrap_ci(ma.to_numpy())
+    return out
 
 
 def _select(runs, wanted, reward=None, env="pendulum"):
@@ -58,9 +126,20 @@ def _select(runs, wanted, reward=None, env="pendulum"):
     return found
 
 
-def _band(ax, x, mean, spread, label):
+def _band(ax, x, mean, low, high, label):
     ax.plot(x, mean, label=label, lw=1.2)
-    ax.fill_between(x, mean - spread, mean + spread, alpha=0.25)
+    ax.fill_between(x, low, high, alpha=0.25)
+
+
+def _curve(ax, s, scale, label, band):
+    """One learning curve from ``smoothed``: its mean, and the band asked for."""
+    mean = scale * s["mean"]
+    if band == "ci":
+        low, high = scale * s["ci_low"], scale * s["ci_high"]
+    else:
+        spread = scale * s["std"]
+        low, high = mean - spread, mean + spread
+    _band(ax, s.index.to_numpy(), mean, low, high, label)
 
 
 def _per_episode(
@@ -75,6 +154,7 @@ def _per_episode(
     reward="prize",
     env="pendulum",
     window=WINDOW,
+    band="std",
 ):
     found = _select(runs, wanted, reward=reward, env=env)
     if not found:
@@ -82,19 +162,18 @@ def _per_episode(
     for w in wanted:
         if w in found:
             ep = pd.concat([r.episodes for r in found[w]], ignore_index=True)
-            s = smoothed(ep, column, window)
-            _band(ax, s.index.to_numpy(), scale * s["mean"], scale * s["std"], row_label(w))
+            _curve(ax, smoothed(ep, column, window, band), scale, row_label(w), band)
     ax.set_xlabel("episode")
     ax.set_ylabel(ylabel)
     ax.set_title(
         f"Figure {figure}: {title}\n"
-        f"moving average of {window} episodes, mean ± std across sessions",
+        f"moving average of {window} episodes, {BAND_TITLES[band]} across sessions",
         fontsize=10,
     )
     ax.legend()
 
 
-def fig_5_6(runs, ax):
+def fig_5_6(runs, ax, band="std"):
     _per_episode(
         "5.6",
         runs,
@@ -103,10 +182,11 @@ def fig_5_6(runs, ax):
         TUTORED_ROWS,
         "Return per episode, reward (3.8)",
         ax,
+        band=band,
     )
 
 
-def fig_5_7(runs, ax):
+def fig_5_7(runs, ax, band="std"):
     _per_episode(
         "5.7",
         runs,
@@ -116,13 +196,14 @@ def fig_5_7(runs, ax):
         "Share of steps the tutor acted, reward (3.8)",
         ax,
         scale=100.0,
+        band=band,
     )
 
 
 DEEP_ROWS = [("dqn", None), ("ctdqn", 0.01), ("ctdqn", 0.05), ("ctdqn", 0.1)]
 
 
-def fig_5_8(runs, ax):
+def fig_5_8(runs, ax, band="std"):
     _per_episode(
         "5.8",
         runs,
@@ -133,10 +214,11 @@ def fig_5_8(runs, ax):
         ax,
         reward="gym",
         window=10,
+        band=band,
     )
 
 
-def fig_5_10(runs, ax):
+def fig_5_10(runs, ax, band="std"):
     _per_episode(
         "5.10",
         runs,
@@ -147,10 +229,11 @@ def fig_5_10(runs, ax):
         ax,
         reward=None,
         env="lunar",
+        band=band,
     )
 
 
-def fig_5_12(runs, ax):
+def fig_5_12(runs, ax, band="std"):
     _per_episode(
         "5.12",
         runs,
@@ -162,6 +245,7 @@ def fig_5_12(runs, ax):
         reward=None,
         env="carracing",
         window=50,
+        band=band,
     )
 
 
@@ -211,18 +295,18 @@ def _mpql_runs(figure, runs):
     return found[("mpql", None)]
 
 
-def fig_4_1(runs, ax):
+def fig_4_1(runs, ax, band="std"):
     mp = _mpql_runs("4.1", runs)
     ep = pd.concat([r.episodes for r in mp], ignore_index=True)
     if "explore_share" not in ep:
         raise TableError(f"{mp[0].path}: episodes have no explore_share column")
-    s = smoothed(ep, "explore_share", window=1)
-    _band(ax, s.index.to_numpy(), 100 * s["mean"], 100 * s["std"], "mpQL")
+    _curve(ax, smoothed(ep, "explore_share", window=1, band=band), 100, "mpQL", band)
     ax.set_xlabel("episode")
     ax.set_ylabel("exploratory steps (%)")
     n = ep["session"].nunique()
     ax.set_title(
-        f"Figure 4.1: share of steps under the exploration policy\nmean ± std across {n} sessions",
+        "Figure 4.1: share of steps under the exploration policy\n"
+        f"{BAND_TITLES[band]} across {n} sessions",
         fontsize=10,
     )
     ax.legend()
@@ -234,7 +318,8 @@ def fig_4_2(runs, ax):
     for col in wide.columns:
         ax.plot(wide.index, wide[col], color="0.6", lw=0.4)
     mean, std = wide.mean(axis=1), wide.std(axis=1, ddof=1).fillna(0.0)
-    _band(ax, wide.index.to_numpy(), mean, 2 * std, "mean ± 2 std (grey: each controller)")
+    low, high = mean - 2 * std, mean + 2 * std
+    _band(ax, wide.index.to_numpy(), mean, low, high, "mean ± 2 std (grey: each controller)")
     d_bar, k_s = config_value(mp[0], "algo.d_bar"), config_value(mp[0], "algo.k_s")
     ax.axhline(d_bar, color="k", ls="--", lw=1, label=f"d_bar = {d_bar}")
     ax.axvline(k_s, color="r", ls=":", lw=1, label=f"k_s = {k_s}")
@@ -310,20 +395,35 @@ FIGURES = {
     "5.12": fig_5_12,
 }
 NEEDS_NO_RUNS = ("5.9",)
+BAND_FIGURES = ("4.1", "5.6", "5.7", "5.8", "5.10", "5.12")  # learning curves: take ``band``
 
 
-def render(figure: str, root: Path, output: Path | None = None) -> Path:
+def render(figure: str, root: Path, output: Path | None = None, band: str = "std") -> Path:
+    """Draw ``figure`` from the runs under ``root`` into ``output`` (default: ``root``/figN_M.png).
+
+    ``band`` ("std" or "ci") is the learning curves' band (``BAND_FIGURES``); the other figures
+    have none, and ``band="ci"`` for them is a TableError.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    _check_band(band)
+    if band != "std" and figure not in BAND_FIGURES and figure in {*FIGURES, *EPIDEMIC_FIGURES}:
+        raise TableError(
+            f"Figure {figure} has no learning-curve band: band={band} applies to Figures "
+            f"{', '.join(BAND_FIGURES)}"
+        )
     if figure in EPIDEMIC_FIGURES:
         return _render_epidemic(figure, Path(root), output)
     runs = [] if figure in NEEDS_NO_RUNS else find_runs(Path(root))
     fig, ax = plt.subplots(figsize=(7, 4))
     try:
-        FIGURES[figure](runs, ax)
+        if figure in BAND_FIGURES:
+            FIGURES[figure](runs, ax, band=band)
+        else:
+            FIGURES[figure](runs, ax)
     except TableError as e:
         plt.close(fig)
         raise TableError(f"{root}: {e}") from None
