@@ -384,9 +384,13 @@ def cmd_table(ns: argparse.Namespace) -> int:
         fail(f"--output {ns.output}: is a folder; name a file")
     try:
         if ns.table == "study":
-            text = tables.render_study(ns.runs, fmt=ns.format, baseline=ns.baseline)
+            text = tables.render_study(
+                ns.runs, fmt=ns.format, baseline=ns.baseline, stats_shown=ns.stats
+            )
         else:
-            text = tables.render(ns.table, ns.runs, fmt=ns.format, paper=ns.paper)
+            text = tables.render(
+                ns.table, ns.runs, fmt=ns.format, paper=ns.paper, stats_shown=ns.stats
+            )
     except tables.TableError as e:
         fail(str(e))
     if ns.output:
@@ -413,7 +417,7 @@ def cmd_plot(ns: argparse.Namespace) -> int:
                 f"one of {', '.join(sorted(formats))}"
             )
     try:
-        path = plots.render(ns.figure, ns.runs, ns.output)
+        path = plots.render(ns.figure, ns.runs, ns.output, band=ns.band)
     except tables.TableError as e:
         fail(str(e))
     except OSError as e:
@@ -459,6 +463,22 @@ def cmd_progress(ns: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(ns: argparse.Namespace) -> int:
+    from ctrl_bench import io, report, tables
+
+    output = ns.output if ns.output is not None else ns.runs / "report.html"
+    if output.is_dir():
+        fail(f"--output {output}: is a folder; name a file")
+    try:
+        path = report.write(ns.runs, output)
+    except tables.TableError as e:
+        fail(str(e))
+    except io.WriteError as e:
+        fail(f"--output: {e}")
+    print(path)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "run":
@@ -485,6 +505,13 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--format", choices=["md", "tex", "csv"], default="md")
     t.add_argument("--paper", action="store_true", help="add the thesis's printed values")
     t.add_argument("--baseline", help="study: the algo of the row the others are tested against")
+    t.add_argument(
+        "--stats",
+        choices=["welch", "full"],
+        default="full",
+        help="Markdown/LaTeX: mean ± std with Welch's test only (welch), or also the intervals, "
+        "P(better), Kaplan-Meier medians and power (full, the default); the CSV has them all",
+    )
     t.add_argument("--output", "-o", type=Path, help="write to this file instead of stdout")
     p = sub.add_parser("plot", help="draw a thesis figure from run directories")
     p.add_argument(
@@ -492,10 +519,24 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
     p.add_argument("--output", "-o", type=Path, help="PNG file (default: fig<N>.png in --runs)")
+    p.add_argument(
+        "--band",
+        choices=["std", "ci"],
+        default="std",
+        help="learning curves: mean ± std across sessions (std, the default) or a 95%% "
+        "bootstrap interval of the mean across sessions (ci)",
+    )
     g = sub.add_parser("progress", help="how far saved sessions got (finished or checkpointed)")
     g.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
     g.add_argument("--block", type=int, default=25, help="episodes per mean return (25)")
+    r = sub.add_parser(
+        "report", help="one self-contained HTML page: every table, figure and run under --runs"
+    )
+    r.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
+    r.add_argument("--output", "-o", type=Path, help="HTML file (default: report.html in --runs)")
     ns = ap.parse_args(argv)
+    if ns.command == "report":
+        return cmd_report(ns)
     if ns.command == "table":
         return cmd_table(ns)
     if ns.command == "progress":

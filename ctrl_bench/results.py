@@ -392,12 +392,19 @@ def read_trajectories(run: Run, name: str, columns: list[str]) -> pd.DataFrame:
     return df
 
 
+def _samples_only(path: Path) -> bool:
+    """A run of per-sample records (the epidemic's samples.csv), not of episodes."""
+    has = lambda name: (path / name).exists() or (path / f"{name}.gz").exists()  # noqa: E731
+    return has("samples.csv") and not has("episodes.csv")
+
+
 def find_runs(root: Path) -> list[Run]:
+    """Every run under ``root`` with per-episode records (runs of samples: find_sample_runs)."""
     root = Path(root)
     if not root.is_dir():
         raise TableError(f"{root}: no such directory")
     dirs = sorted({p.parent for p in root.rglob("config.yaml") if ".hydra" not in p.parts})
-    return [load_run(d) for d in dirs]
+    return [load_run(d) for d in dirs if not _samples_only(d)]
 
 
 # top-level keys in which the runs pooled into one row may differ: they cannot change records

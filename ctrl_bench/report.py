@@ -1,0 +1,618 @@
+"""One self-contained HTML page of a study: every table and figure its runs support, and each
+row's provenance and config.
+
+:func:`build` reads the run directories under a folder and returns the page: the thesis tables
+(:data:`ctrl_bench.tables.TABLES`) the runs support, with the thesis's values beside; the mpQL
+and herding claims and Table 6.2 where their runs are there; a study table per env for the runs
+no thesis table reads; each table's tidy data (its CSV, every column) under it; the matching
+learning-curve figures, embedded as PNG; and per row (algo, omega) where each run came from
+(``run.json``) and its ``config.yaml``. Nothing outside the page is referenced, and nothing in it
+changes from one build to the next unless the runs do (no clock time, no paths but the ones
+given and the runs' own). :func:`write` writes it atomically.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import json
+import re
+import shlex
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from ctrl_bench import __version__, plots, tables
+from ctrl_bench.io import atomic_write
+from ctrl_bench.results import (
+    Run,
+    SampleRun,
+    TableError,
+    find_runs,
+    find_sample_runs,
+    row_key,
+    row_label,
+    row_order,
+)
+
+# the figures that go with a table (drawn once, under the first table that has them)
+FIGURES = {
+    "5.1": ("5.6", "5.7"),
+    "5.3": ("5.6", "5.7"),
+    "5.5": ("5.8",),
+    "5.7": ("5.10",),
+    "5.9": ("5.12",),
+    "mpql": ("4.1", "4.2"),
+    "herding": ("5.2", "5.3", "5.4", "5.5"),
+    "6.2": ("6.3", "6.4"),
+}
+CLAIMS = {
+    "mpql": "Section 4.3.1: the claims of minimal-performance Q-learning (mpQL)",
+    "herding": "Section 5.4.1: the claims of the herding study",
+    "6.2": "Table 6.2: the epidemic's scenarios over the Monte Carlo samples",
+}
+HERDING_ALGOS = ("tutor", "ql", "ctql")  # the runs tables.render_herding reads
+CSV_FLOAT = "%.6g"  # as tables.render writes the tidy CSV
+STYLE = """
+body { font: 14px/1.45 system-ui, -apple-system, "Segoe UI", sans-serif; color: #222;
+       max-width: 1300px; margin: 1.5em auto; padding: 0 1.5em; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; }
+h2 { font-size: 1.3em; border-bottom: 1px solid #ccc; padding-bottom: 0.2em; margin-top: 2em; }
+h3 { font-size: 1.1em; margin-top: 1.5em; }
+h4 { font-size: 1em; margin: 1.2em 0 0.3em; }
+code, pre { font: 12px/1.4 ui-monospace, "SF Mono", Menlo, Consolas, monospace; }
+pre { background: #f6f6f6; padding: 0.6em; overflow-x: auto; }
+.meta { color: #555; margin-top: 0; }
+.scroll { overflow-x: auto; margin: 0.5em 0; }
+table { border-collapse: collapse; font-size: 13px; }
+th, td { border: 1px solid #ccc; padding: 2px 7px; text-align: left; vertical-align: top; }
+th { background: #f0f0f0; }
+table.md td { white-space: nowrap; }
+table.md th { min-width: 4em; }
+table.md .thesis { color: #666; background: #fafafa; }
+table.md th.thesis { background: #f3f3f3; }
+table.tidy { font-size: 11px; }
+table.tidy td { white-space: nowrap; }
+table.prov th { width: 9em; font-weight: normal; color: #555; }
+p.caption { font-size: 12.5px; color: #444; max-width: 75em; }
+p.note, p.none { color: #8a4b00; }
+p.diff { margin: 0.2em 0; }
+summary { cursor: pointer; color: #1a4f8a; margin: 0.4em 0; }
+.figures { display: grid; grid-template-columns: repeat(auto-fill, minmax(560px, 1fr));
+           gap: 1em; margin: 1em 0; }
+figure { margin: 0; }
+figure.wide { grid-column: 1 / -1; }
+figure img { width: 100%; max-width: 840px; border: 1px solid #ddd; }
+figure.wide img { max-width: 100%; }
+.run { margin: 0.5em 0 1em 1em; }
+nav ul { columns: 2; }
+"""
+
+
+@dataclass
+class Section:
+    """One table of the page: its Markdown and tidy CSV, its figures, or why it is missing."""
+
+    key: str  # the data-table name: "5.1", "mpql", "study:CartPole-v1"
+    title: str
+    markdown: str = ""
+    csv: str = ""
+    figures: list[tuple[str, bytes]] = field(default_factory=list)  # (caption, PNG)
+    notes: list[str] = field(default_factory=list)  # figures not drawn, and why
+    error: str | None = None  # the table could not be built: why
+
+
+# --- reading the study ---------------------------------------------------------------------
+
+
+def load_study(root: Path) -> tuple[list[Run], list[SampleRun]]:
+    """Every run under ``root``: those with episodes (:func:`results.load_run`, checked) and the
+    epidemic's Monte Carlo runs (``samples.csv``). A damaged run is a TableError naming it."""
+    root = Path(root)
+    if not root.is_dir():
+        raise TableError(f"{root}: no such directory")
+    samples = find_sample_runs(root)
+    runs = find_runs(root)
+    if not runs and not samples:
+        raise TableError(f"{root}: no runs (no run folder with a config.yaml under it)")
+    return runs, samples
+
+
+def _applies(spec: tables.TableSpec, run: Run) -> bool:
+    """Whether a thesis table reads ``run`` (the filter of :func:`tables.collect`)."""
+    env = run.config["env"]
+    if env.get("name") != spec.env or (spec.reward and env.get("reward") != spec.reward):
+        return False
+    return row_key(run.config)[0] in spec.algos
+
+
+def _env_of(run: Run) -> tuple[str, str | None]:
+    env = run.config["env"]
+    return env["name"], env.get("id")
+
+
+# --- the sections --------------------------------------------------------------------------
+
+
+def _figure(name: str, root: Path, tmp: Path) -> tuple[str, bytes]:
+    path = plots.render(name, root, tmp / f"fig{name.replace('.', '_')}.png")
+    data = path.read_bytes()
+    path.unlink()
+    return f"Figure {name}", data
+
+
+def _add_figures(section: Section, root: Path, tmp: Path, drawn: set[str]) -> None:
+    for name in FIGURES.get(section.key, ()):
+        if name in drawn:
+            continue
+        drawn.add(name)
+        try:
+            section.figures.append(_figure(name, root, tmp))
+        except TableError as e:
+            section.notes.append(f"Figure {name} not drawn: {e}")
+
+
+def _table_section(key: str, title: str, root: Path, tmp: Path, drawn: set[str]) -> Section:
+    section = Section(key, title)
+    try:
+        section.markdown = tables.render(key, root, fmt="md", paper=True, stats_shown="full")
+        section.csv = tables.render(key, root, fmt="csv", paper=True, stats_shown="full")
+    except TableError as e:
+        section.error = str(e)
+        return section
+    _add_figures(section, root, tmp, drawn)
+    return section
+
+
+def study_figure(runs: list[Run], rows: list[str], title: str) -> bytes:
+    """Return per episode of each row (labels ``rows``, in that order): per session a trailing
+    moving average over max(1, E // 20) episodes, then mean ± std across sessions; PNG bytes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    groups: dict = {}
+    for run in runs:
+        groups.setdefault(row_label(row_key(run.config)), []).append(run)
+    n_episodes = max(int(r.episodes["episode"].max()) for r in runs)
+    window = max(1, n_episodes // 20)
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
+    for label in rows:
+        frames = []
+        for i, run in enumerate(groups.get(label, [])):  # sessions of pooled runs kept apart
+            ep = run.episodes[["session", "episode", "return"]].copy()
+            ep["session"] = [f"{i}/{int(s)}" for s in ep["session"]]
+            frames.append(ep)
+        if not frames:
+            continue
+        s = plots.smoothed(pd.concat(frames, ignore_index=True), "return", window)
+        mean, std = s["mean"].to_numpy(), s["std"].to_numpy()
+        plots._band(ax, s.index.to_numpy(), mean, mean - std, mean + std, label)
+    ax.set_xlabel("episode")
+    ax.set_ylabel("J_e (return per episode)")
+    ax.set_title(
+        f"{title}: return per episode\nmoving average of {window} episodes (trailing), "
+        "mean ± std across sessions",
+        fontsize=10,
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120, metadata={"Software": None})
+    return buf.getvalue()
+
+
+def _study_section(root: Path, runs: list[Run], tmp: Path) -> Section:
+    name, env_id = _env_of(runs[0])
+    label = env_id if env_id is not None else name
+    section = Section(f"study:{label}", f"Study: {label}")
+    try:
+        tidy = tables.build_study(root, runs=runs)  # its errors name the runs where they are
+    except TableError as e:
+        section.error = str(e)
+        return section
+    md = tables.render_study(root, fmt="md", runs=runs)
+    title, _, section.markdown = md.partition("\n\n")
+    section.title = title.strip()
+    section.csv = tables.render_study(root, fmt="csv", runs=runs)
+    rows = list(dict.fromkeys(tidy["row"]))
+    section.figures.append((f"Return per episode, {label}", study_figure(runs, rows, label)))
+    return section
+
+
+def sections(root: Path, runs: list[Run], samples: list[SampleRun]) -> list[Section]:
+    """The tables the runs support, in the page's order: thesis Tables 5.1-5.10, the mpQL and
+    herding claims, Table 6.2, then one study table per env of the runs none of those read."""
+    root = Path(root)
+    out, read, drawn = [], set(), set()
+    with tempfile.TemporaryDirectory(prefix="ctrl-bench-report-") as tmp:
+        tmp = Path(tmp)
+        for key, spec in tables.TABLES.items():
+            mine = [r for r in runs if _applies(spec, r)]
+            if mine:
+                read.update(r.path for r in mine)
+                out.append(_table_section(key, f"Table {key}: {spec.title}", root, tmp, drawn))
+        claims = {
+            "mpql": [r for r in runs if r.config["algo"]["name"] == "mpql"],
+            "herding": [
+                r
+                for r in runs
+                if r.config["env"].get("name") == "herding"
+                and r.config["algo"]["name"] in HERDING_ALGOS
+            ],
+        }
+        for key, mine in claims.items():
+            if mine:
+                read.update(r.path for r in mine)
+                out.append(_table_section(key, CLAIMS[key], root, tmp, drawn))
+        if any(s.config["env"].get("name") == "epidemic" for s in samples):
+            out.append(_table_section("6.2", CLAIMS["6.2"], root, tmp, drawn))
+        envs: dict = {}
+        for run in runs:
+            if run.path not in read:
+                envs.setdefault(_env_of(run), []).append(run)
+        for env in sorted(envs, key=lambda e: (e[0], e[1] or "")):
+            out.append(_study_section(root, envs[env], tmp))
+    return out
+
+
+# --- HTML ----------------------------------------------------------------------------------
+
+
+def _esc(text) -> str:
+    return html.escape(str(text), quote=True)
+
+
+def _inline(text: str) -> str:
+    """A Markdown cell or line: escaped, ``**x**`` bold."""
+    return re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", _esc(text))
+
+
+def _md_row(line: str) -> list[str]:
+    return [c.strip() for c in line.strip().strip("|").split("|")]
+
+
+def _cells(row: list[str], tag: str, thesis: list[bool]) -> str:
+    out = []
+    for j, c in enumerate(row):
+        mark = ' class="thesis"' if j < len(thesis) and thesis[j] else ""
+        out.append(f"<{tag}{mark}>{_inline(c)}</{tag}>")
+    return "".join(out)
+
+
+def markdown_to_html(text: str) -> str:
+    """The Markdown tables writes: pipe tables (header, ``|---|`` line, rows) become
+    ``<table class="md">``, every other line a ``<p class="caption">``; text is escaped and
+    ``**x**`` becomes ``<b>x</b>``. Columns whose header ends in "(thesis)" get
+    ``class="thesis"``."""
+    out: list[str] = []
+    lines = text.splitlines()
+    i = 0
+    while i < len(lines):
+        line = lines[i].strip()
+        if not line:
+            i += 1
+            continue
+        if not line.startswith("|"):
+            out.append(f'<p class="caption">{_inline(line)}</p>')
+            i += 1
+            continue
+        block = []
+        while i < len(lines) and lines[i].strip().startswith("|"):
+            block.append(_md_row(lines[i]))
+            i += 1
+        header, body = block[0], block[1:]
+        if body and all(re.fullmatch(r":?-+:?", c) for c in body[0]):
+            body = body[1:]
+        thesis = [h.endswith("(thesis)") for h in header]
+
+        head = _cells(header, "th", thesis)
+        rows = "\n".join(f"<tr>{_cells(r, 'td', thesis)}</tr>" for r in body)
+        out.append(
+            f'<div class="scroll"><table class="md">\n<thead><tr>{head}</tr></thead>\n'
+            f"<tbody>\n{rows}\n</tbody></table></div>"
+        )
+    return "\n".join(out)
+
+
+def csv_to_html(text: str, name: str) -> str:
+    """A CSV as ``<table class="tidy" data-table=name>``: its first line the header, every
+    cell exactly as the CSV has it (escaped)."""
+    records = list(csv.reader(io.StringIO(text)))
+    if not records:
+        return f'<table class="tidy" data-table="{_esc(name)}"></table>'
+    head = "".join(f"<th>{_esc(c)}</th>" for c in records[0])
+    body = "\n".join(
+        "<tr>" + "".join(f"<td>{_esc(c)}</td>" for c in r) + "</tr>" for r in records[1:]
+    )
+    return (
+        f'<table class="tidy" data-table="{_esc(name)}">\n<thead><tr>{head}</tr></thead>\n'
+        f"<tbody>\n{body}\n</tbody></table>"
+    )
+
+
+def _anchor(key: str) -> str:
+    return "t-" + re.sub(r"[^A-Za-z0-9_.-]", "-", key)
+
+
+def _png(data: bytes, alt: str) -> str:
+    b64 = base64.b64encode(data).decode("ascii")
+    return f'<img alt="{_esc(alt)}" src="data:image/png;base64,{b64}">'
+
+
+def _png_width(data: bytes) -> int:
+    """The width in pixels a PNG's header gives (0 if it is no PNG)."""
+    if data[:8] != b"\x89PNG\r\n\x1a\n" or len(data) < 24:
+        return 0
+    return int.from_bytes(data[16:20], "big")
+
+
+def _section_html(s: Section) -> str:
+    parts = [f'<section id="{_anchor(s.key)}">', f"<h2>{_esc(s.title)}</h2>"]
+    if s.error is not None:
+        parts.append(f'<p class="note">Not built: {_esc(s.error)}</p>')
+        return "\n".join([*parts, "</section>"])
+    parts.append(markdown_to_html(s.markdown))
+    n_lines = max(0, len(list(csv.reader(io.StringIO(s.csv)))) - 1)
+    parts += [
+        "<details>",
+        f"<summary>Tidy data: {n_lines} lines, every column (as <code>ctrl-bench table "
+        f"--format csv</code> writes it)</summary>",
+        f'<div class="scroll">{csv_to_html(s.csv, s.key)}</div>',
+        "</details>",
+    ]
+    if s.figures:
+        parts.append('<div class="figures">')
+        for caption, data in s.figures:  # the figure's own title says what it is
+            wide = ' class="wide"' if _png_width(data) > 1000 else ""
+            parts.append(f"<figure{wide}>{_png(data, caption)}</figure>")
+        parts.append("</div>")
+    parts += [f'<p class="note">{_esc(n)}</p>' for n in s.notes]
+    return "\n".join([*parts, "</section>"])
+
+
+# --- provenance and config per row ------------------------------------------------------------
+
+
+def _flatten(node, prefix: str = "") -> dict:
+    out = {}
+    for key, value in node.items():
+        if isinstance(value, dict) and value:
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _value(v) -> str:
+    text = "absent" if v is _ABSENT else json.dumps(v, default=str, ensure_ascii=False)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+_ABSENT = object()
+NOT_COMPARED = ("out",)  # where a run was written, not what it ran
+
+
+def config_changes(a: dict, b: dict) -> list[tuple[str, str, str]]:
+    """Every key (dotted, sorted) whose value differs between two configs, but ``out``, with
+    both values (``absent`` where a config lacks it)."""
+    fa, fb = _flatten(a), _flatten(b)
+    changes = []
+    for key in sorted(set(fa) | set(fb)):
+        if key in NOT_COMPARED:
+            continue
+        va, vb = fa.get(key, _ABSENT), fb.get(key, _ABSENT)
+        if va is _ABSENT or vb is _ABSENT or type(va) is not type(vb) or va != vb:
+            changes.append((key, _value(va), _value(vb)))
+    return changes
+
+
+def _changes_html(changes, against: str) -> str:
+    if not changes:
+        return f'<p class="diff">Config: the same as {_esc(against)} (but <code>out</code>).</p>'
+    text = "; ".join(f"<code>{_esc(k)}</code>: {_esc(a)} → {_esc(b)}" for k, a, b in changes)
+    return f'<p class="diff">Config differs from {_esc(against)} in: {text}.</p>'
+
+
+def provenance(path: Path) -> dict | str:
+    """What ``run.json`` records of where a run came from (the fields the page shows), or a
+    line saying why there is none."""
+    file = Path(path) / "run.json"
+    if not file.exists():
+        return "no provenance recorded (no run.json)"
+    try:
+        info = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        return f"no provenance recorded (run.json unreadable: {' '.join(str(e).split())})"
+    if not isinstance(info, dict):
+        return "no provenance recorded (run.json is not a mapping)"
+    machine = info.get("machine") if isinstance(info.get("machine"), dict) else {}
+    command = info.get("command")
+    if isinstance(command, list):
+        command = shlex.join(str(c) for c in command)
+    versions = info.get("versions")
+    if isinstance(versions, dict):
+        versions = ", ".join(f"{k} {v}" for k, v in versions.items())
+    cpu = machine.get("cpu")
+    count = machine.get("cpu_count", info.get("cpu_count"))
+    if cpu is not None or count is not None:
+        cpu = f"{cpu if cpu is not None else '-'} ({count if count is not None else '-'} cores)"
+    wall = info.get("wall_seconds")
+    if isinstance(wall, int | float) and not isinstance(wall, bool):
+        wall = f"{wall:g} s"
+    fields = {
+        "command": command,
+        "git commit": info.get("git_commit"),
+        "status": info.get("status"),
+        "machine": cpu,
+        "platform": machine.get("platform"),
+        "started": info.get("started"),
+        "finished": info.get("finished"),
+        "wall time": wall,
+        "engine": info.get("engine"),
+        "versions": versions,
+    }
+    return {k: v for k, v in fields.items() if v is not None and (k != "status" or v)}
+
+
+def _provenance_html(path: Path) -> str:
+    prov = provenance(path)
+    if isinstance(prov, str):
+        return f'<p class="none">{_esc(prov)}</p>'
+    rows = "\n".join(
+        f"<tr><th>{_esc(k)}</th><td>"
+        + (f"<code>{_esc(v)}</code>" if k in ("command", "git commit") else _esc(v))
+        + "</td></tr>"
+        for k, v in prov.items()
+    )
+    return f'<table class="prov">\n{rows}\n</table>'
+
+
+@dataclass
+class _Entry:
+    path: Path
+    config: dict
+    sessions: list[int]
+
+
+def _group_key(config: dict) -> tuple[str, str]:
+    env = config["env"]
+    name = env.get("name")
+    if env.get("id") is not None:
+        return name, f"{name}, {env['id']}"
+    if env.get("reward") is not None:
+        return name, f"{name}, reward {env['reward']}"
+    return name, str(name)
+
+
+def _row_of(config: dict) -> tuple[tuple, str]:
+    """A run's row: (sort key, label); the epidemic's rows are its scenarios (tutors)."""
+    if config["env"].get("name") == "epidemic":
+        tutor = str((config.get("tutor") or {}).get("name"))
+        order = list(tables.EPIDEMIC_ROWS)
+        rank = order.index(tutor) if tutor in order else len(order)
+        return (rank, 0.0, tutor), tables.EPIDEMIC_ROWS.get(tutor, tutor)
+    key = row_key(config)
+    return (*row_order(key), key[0]), row_label(key)
+
+
+def _sessions_text(sessions: list[int]) -> str:
+    if not sessions:
+        return "no sessions"
+    if sessions == list(range(sessions[0], sessions[-1] + 1)) and len(sessions) > 2:
+        return f"sessions {sessions[0]}–{sessions[-1]} ({len(sessions)})"
+    return f"session{'s' * (len(sessions) > 1)} {', '.join(map(str, sessions))}"
+
+
+def _config_text(path: Path) -> str:
+    return (path / "config.yaml").read_text(encoding="utf-8")
+
+
+def _runs_html(root: Path, entries: list[_Entry]) -> str:
+    groups: dict = {}
+    for e in entries:
+        groups.setdefault(_group_key(e.config), {}).setdefault(_row_of(e.config), []).append(e)
+    parts = ['<section id="runs">', "<h2>Runs: provenance and config per row</h2>"]
+    for gkey in sorted(groups, key=lambda k: (k[0] or "", k[1])):
+        rows = groups[gkey]
+        parts.append(f"<h3>{_esc(gkey[1])}</h3>")
+        ordered = sorted(rows, key=lambda r: (r[0], r[1]))
+        first_label, first = ordered[0][1], rows[ordered[0]][0]
+        for rkey in ordered:
+            es = rows[rkey]
+            n = sum(len(e.sessions) for e in es)
+            parts.append(
+                f"<h4>{_esc(rkey[1])} <small>({len(es)} run{'s' * (len(es) > 1)}, {n} "
+                f"session{'s' * (n != 1)})</small></h4>"
+            )
+            if es[0] is first:
+                parts.append(
+                    '<p class="diff">Config: the first row here; the others are compared '
+                    "with it.</p>"
+                )
+            else:
+                parts.append(_changes_html(config_changes(first.config, es[0].config), first_label))
+            for e in es:
+                rel = e.path.relative_to(root).as_posix() if e.path != root else "."
+                parts.append('<div class="run">')
+                parts.append(f"<p><code>{_esc(rel)}</code>: {_sessions_text(e.sessions)}</p>")
+                if e is not es[0]:
+                    parts.append(
+                        _changes_html(config_changes(es[0].config, e.config), "the row's first run")
+                    )
+                parts.append(_provenance_html(e.path))
+                parts.append(
+                    f"<details><summary>config.yaml</summary><pre>{_esc(_config_text(e.path))}"
+                    "</pre></details>"
+                )
+                parts.append("</div>")
+    parts.append("</section>")
+    return "\n".join(parts)
+
+
+# --- the page ------------------------------------------------------------------------------
+
+
+def build(root: Path) -> str:
+    """The HTML page of the study under ``root`` (see the module's docstring).
+
+    :raises TableError: ``root`` is missing, holds no runs, or a run in it is damaged
+    """
+    root = Path(root)
+    runs, samples = load_study(root)
+    entries = [
+        _Entry(r.path, r.config, sorted(int(s) for s in r.episodes["session"].unique()))
+        for r in runs
+    ]
+    entries += [
+        _Entry(s.path, s.config, sorted(int(x) for x in s.samples["session"].unique()))
+        for s in samples
+    ]
+    entries.sort(key=lambda e: str(e.path))
+    n_sessions = sum(len(e.sessions) for e in entries)
+    n_rows = len({(_group_key(e.config), _row_of(e.config)) for e in entries})
+    secs = sections(root, runs, samples)
+    toc = "\n".join(
+        f'<li><a href="#{_anchor(s.key)}">{_esc(s.title)}</a>'
+        + (" (not built)" if s.error is not None else "")
+        + "</li>"
+        for s in secs
+    )
+    body = [
+        "<h1>ctrl-bench report</h1>",
+        f'<p class="meta">Runs under <code>{_esc(root.as_posix())}</code>: {len(entries)} '
+        f"run{'s' * (len(entries) != 1)}, {n_sessions} session{'s' * (n_sessions != 1)}, in "
+        f"{n_rows} row{'s' * (n_rows != 1)}. Built by ctrl-bench {_esc(__version__)} from the "
+        "runs' results files alone; every table's tidy data is under it.</p>",
+        f'<nav><ul>\n{toc}\n<li><a href="#runs">Runs: provenance and config per row</a></li>'
+        "\n</ul></nav>",
+        *(_section_html(s) for s in secs),
+        _runs_html(root, entries),
+    ]
+    return (
+        '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+        f"<title>ctrl-bench report: {_esc(root.as_posix())}</title>\n"
+        f"<style>{STYLE}</style>\n</head>\n<body>\n" + "\n".join(body) + "\n</body>\n</html>\n"
+    )
+
+
+def write(root: Path, output: Path | None = None) -> Path:
+    """Build the page of the runs under ``root`` and write it to ``output`` (default:
+    ``root``/report.html) atomically; returns the path.
+
+    :raises TableError: as :func:`build`, or ``output`` is a folder
+    :raises ctrl_bench.io.WriteError: the file cannot be written
+    """
+    root = Path(root)
+    output = Path(output) if output is not None else root / "report.html"
+    if output.is_dir():
+        raise TableError(f"{output}: is a folder; name a file")
+    page = build(root)
+    return atomic_write(output, lambda tmp: tmp.write_text(page, encoding="utf-8"))
