@@ -47,6 +47,8 @@ tables: install
 	bash results/build_carracing.sh
 	bash results/build_beyond.sh
 	bash results/build_epidemic.sh
+	$(BIN)/python results/statistics_coverage.py --output results/statistics/coverage.md
+	$(BIN)/python results/statistics_power.py --output results/statistics/power.md
 
 # Tables 5.5-5.8 (DQN / CT-DQN): minutes for the pendulum, hours of CPU for the lander.
 reproduce-deep: install
