@@ -83,7 +83,8 @@ def diff_ci(a, b) -> tuple[float, float] | None:
 
 
 def welch_ci(a, b) -> tuple[float, float] | None:
-    """95% interval of mean(a) - mean(b) from Welch's t (exact for normal samples at any S)."""
+    """95% interval of mean(a) - mean(b) from Welch's t (close to nominal for normal samples at
+    any S: the Welch-Satterthwaite approximation to the Behrens-Fisher problem)."""
     a, b = present(a), present(b)
     if a.size < 2 or b.size < 2 or (np.ptp(a) == 0 and np.ptp(b) == 0):
         return None
@@ -161,7 +162,7 @@ def km_median(values, censor_at) -> float | None:
     if _events(data) == 0:
         return None
     sf = _st.ecdf(data).sf
-    hit = np.flatnonzero(sf.probabilities <= 0.5)
+    hit = np.flatnonzero(sf.probabilities <= 0.5 + 1e-9)  # a running product: 0.5000000000000001
     return float(sf.quantiles[hit[0]]) if hit.size else None
 
 
@@ -183,6 +184,8 @@ def welch_power(delta: float, s1: float, n1: int, s2: float, n2: int, alpha: flo
     the Welch-Satterthwaite degrees of freedom)."""
     v1, v2 = s1**2 / n1, s2**2 / n2
     se = math.sqrt(v1 + v2)
+    if se == 0:  # no spread: any difference is found, none is falsely found
+        return 1.0 if delta != 0 else 0.0
     df = (v1 + v2) ** 2 / (v1**2 / (n1 - 1) + v2**2 / (n2 - 1))
     crit = _st.t.ppf(1 - alpha / 2, df)
     nc = abs(delta) / se
@@ -227,9 +230,9 @@ def sessions_needed(
         return 2
     lo, hi = 2, 4
     while not ok(hi):
-        lo, hi = hi, hi * 2
-        if hi > cap:
+        if hi >= cap:
             return None
+        lo, hi = hi, min(hi * 2, cap)
     while hi - lo > 1:  # power grows with n: bisect on (lo fails, hi passes)
         mid = (lo + hi) // 2
         lo, hi = (lo, mid) if ok(mid) else (mid, hi)

@@ -345,8 +345,8 @@ def _censor_at(col: str, df: pd.DataFrame) -> float | None:
 def thesis_power(tidy: pd.DataFrame, base_key) -> pd.DataFrame:
     """Adds the thesis's printed difference from its baseline row and the S per row at which
     Welch's test would detect it with 80% power, from its printed means and stds."""
-    tidy["thesis_diff"] = None
-    tidy["thesis_S_80"] = None
+    tidy["thesis_diff"] = np.nan
+    tidy["thesis_S_80"] = pd.Series(pd.NA, index=tidy.index, dtype="Int64")
     if "thesis_mean" not in tidy:
         return tidy
     algo, omega = base_key
@@ -449,8 +449,8 @@ def _stats_caption(base: str, tidy: pd.DataFrame, columns, paper: bool) -> str:
     text = (
         f"Against {base}: Δ, the difference of means with its 95% percentile-bootstrap "
         f"interval (sessions resampled within each row, {stats.RESAMPLES} resamples; below "
-        "S = 10 it is too narrow, see the README) and Welch's t interval (exact for normal "
-        "sessions at any S); Welch p; P(better), the probability that a session of the row "
+        "S = 10 it is too narrow, see the README) and Welch's t interval (close to nominal "
+        "from S = 2); Welch p; P(better), the probability that a session of the row "
         "beats one of the baseline"
         + (f" (lower is better for {', '.join(lower)})" if lower else "")
         + ", with its bootstrap interval"
@@ -507,7 +507,8 @@ def render(
     if any(col in POOLED for col, _h, _d in METRICS[spec.kind]):
         caption += (
             " Per track: the greedy returns on every evaluation track of every session pooled, "
-            "Welch's test (and the intervals) on those."
+            "Welch's test and the intervals on those (resampling track returns, not sessions: "
+            "they speak for these snapshots, not for the method)."
         )
     text = _layout(header, rows, caption, fmt)
     if stats_shown == "full":
@@ -551,9 +552,22 @@ def _grid(tidy: pd.DataFrame, columns, fmt: str, paper: bool = False):
     return header, rows, n_sessions
 
 
+TEX = {"%": r"\%", "_": r"\_", "^": r"\^{}", ">": "$>$", "<": "$<$", "Δ": r"$\Delta$",
+       "ω": r"$\omega$", "≥": r"$\geq$", "#": r"\#", "&": r"\&"}  # fmt: skip
+
+
+def _tex(text: str) -> str:
+    """A cell's text for LaTeX: its special characters escaped (the markup :func:`_cell` wrote,
+    ``\\textbf{..}`` and ``$\\pm$``, left as it is)."""
+    return "".join(TEX.get(ch, ch) for ch in text)
+
+
 def _layout(header: list[str], rows: list[list[str]], caption: str, fmt: str) -> str:
     """A Markdown table with its caption below, or a LaTeX tabular with it as a comment."""
     if fmt == "tex":
+        header = [_tex(h) for h in header]
+        rows = [[_tex(c) for c in r] for r in rows]
+        caption = caption.replace("\n", " ")
         cols = "l" + "c" * (len(header) - 1)
         body = "\n".join(" & ".join(r) + r" \\" for r in rows)
         head = " & ".join(header) + r" \\"

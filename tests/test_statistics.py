@@ -89,6 +89,8 @@ def test_kaplan_meier_median_textbook():
     assert stats.km_median([3, None, None, None], 10) is None  # never down to one half
     assert stats.km_median([3, 4, None, None], 10) == 4.0
     assert stats.km_median([None, None], 10) is None
+    # S(65) = 1/2 exactly, which scipy's running product gives as 0.5000000000000001
+    assert stats.km_median([58, 58, 64, 65, 65, 66, 70, 104, 112, None], 400) == 65.0
     # with every censored session at the budget, it is the time the half-way session reached it
     assert stats.km_median([5, 7, 9, None, None], 100) == 9.0
 
@@ -128,3 +130,13 @@ def test_power_by_hand_and_undefined_cases():
     assert stats.sessions_needed(0.0, 1.0, 1.0) is None
     assert stats.sessions_needed(1e-6, 1.0, 1.0) is None  # beyond the cap
     assert stats.sessions_needed(100.0, 1.0, 1.0) == 2
+    # just under the cap of 100,000 sessions: found, not given up at the last doubling
+    n = stats.sessions_needed(0.0135, 1.0, 1.0)
+    assert n is not None and 65_536 < n <= 100_000
+    assert stats.welch_power(0.0, 1.0, n - 1, 1.0, n - 1) == pytest.approx(0.05)
+    assert (
+        stats.welch_power(0.0135, 1.0, n, 1.0, n)
+        >= 0.8
+        > stats.welch_power(0.0135, 1.0, n - 1, 1.0, n - 1)
+    )
+    assert stats.welch_power(1.0, 0.0, 3, 0.0, 3) == 1.0  # no spread: found for sure

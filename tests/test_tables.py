@@ -93,7 +93,9 @@ def test_table_rows_welch_bold_and_na(runs):
     md = tables.render("5.1", runs, paper=True)
     assert "2726 ± 742" in md and "(thesis)" in md
     assert "p_value" in tables.render("5.1", runs, fmt="csv")
-    assert r"\textbf" in tables.render("5.1", runs, fmt="tex")
+    tex = tables.render("5.1", runs, fmt="tex")
+    assert r"\textbf" in tex and r"E\_t" in tex and r"(80\%)" in tex  # escaped for LaTeX
+    assert "detectable (80%)" not in tex
     ctrl = tables.build("5.3", runs).set_index(["row", "metric"])
     assert ctrl.loc[("QL", "k_s"), "mean"] == pytest.approx(12.0)
     assert ctrl.loc[("QL", "e_s_over_xmax"), "mean"] == pytest.approx(10.0)  # 100 * 1 / 10
