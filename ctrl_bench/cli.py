@@ -479,6 +479,32 @@ def cmd_report(ns: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate(ns: argparse.Namespace) -> int:
+    from ctrl_bench import calibrate, io
+
+    try:
+        if ns.action == "run":
+            only = None
+            if ns.top is not None:
+                if ns.from_ is None:
+                    fail("calibrate run --top K needs --from SCREENING.csv")
+                only = calibrate.top(ns.from_, calibrate.load_grid(ns.grid), ns.top)
+            path = calibrate.run(ns.grid, ns.out, ns.sessions, ns.seed, only, ns.jobs)
+            print(path)
+            return 0
+        text = calibrate.render(ns.grid, ns.screening, ns.candidates)
+    except calibrate.CalibrationError as e:
+        fail(str(e))
+    if ns.output:
+        try:
+            io.write_text(ns.output, text)
+        except io.WriteError as e:
+            fail(f"--output: {e}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "run":
@@ -534,7 +560,25 @@ def main(argv: list[str] | None = None) -> int:
     )
     r.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     r.add_argument("--output", "-o", type=Path, help="HTML file (default: report.html in --runs)")
+    c = sub.add_parser("calibrate", help="train a declared grid of settings, score it against "
+                       "the thesis's rows (conf/calibration/)")  # fmt: skip
+    cs = c.add_subparsers(dest="action", required=True)
+    cr = cs.add_parser("run", help="train every point (resumes an existing --out)")
+    cr.add_argument("--grid", required=True, type=Path, help="grid file, conf/calibration/*.yaml")
+    cr.add_argument("--out", required=True, type=Path, help="CSV of per-session metrics")
+    cr.add_argument("--sessions", type=int, default=2, help="S per point and reward (2)")
+    cr.add_argument("--seed", type=int, default=1, help="root seed (1)")
+    cr.add_argument("--top", type=int, help="only the K points of lowest loss in --from")
+    cr.add_argument("--from", dest="from_", type=Path, help="a screening CSV, for --top")
+    cr.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
+    ct = cs.add_parser("table", help="rank the points of a screening (and candidates) CSV")
+    ct.add_argument("--grid", required=True, type=Path)
+    ct.add_argument("--screening", required=True, type=Path)
+    ct.add_argument("--candidates", type=Path)
+    ct.add_argument("--output", "-o", type=Path, help="write to this file instead of stdout")
     ns = ap.parse_args(argv)
+    if ns.command == "calibrate":
+        return cmd_calibrate(ns)
     if ns.command == "report":
         return cmd_report(ns)
     if ns.command == "table":

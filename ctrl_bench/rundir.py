@@ -44,6 +44,11 @@ IGNORED_FOR_RESUME = ("out", "jobs", "fresh", "checkpoint_every", "env.checkpoin
 # keys added after runs were made, with the value that reproduces those runs: a run directory
 # whose config lacks one resumes when the new config holds that value
 NEW_KEY_DEFAULTS = {"algo.policy": "mlp"}
+# keys a scenario gained later, by env.name: the values its older configs ran with
+SCENARIO_KEY_DEFAULTS = {
+    "pendulum": {"env.x0_random": False, "env.prize_norm": "state",
+                 "env.discretisation": "nearest"},
+}  # fmt: skip
 # configs written before the Scenario interface name no _target_: their env.name said which
 # scenario and which tutor ran, and these are the targets that reproduce them (strings only:
 # nothing is imported here)
@@ -64,6 +69,8 @@ def key_defaults(config: dict) -> dict:
     env = config.get("env") if isinstance(config, dict) else None
     name = env.get("name") if isinstance(env, dict) else None
     out = dict(NEW_KEY_DEFAULTS)
+    if isinstance(name, str):
+        out.update(SCENARIO_KEY_DEFAULTS.get(name, {}))
     if isinstance(name, str) and name in LEGACY_TARGETS and "_target_" not in env:
         scenario, tutor = LEGACY_TARGETS[name]
         out["env._target_"] = scenario

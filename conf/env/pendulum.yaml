@@ -8,6 +8,10 @@ goal_radius: 0.6       # goal neighbourhood ||x_k|| < 0.6, 3.3.1; also the settl
 goal_window: 100       # N_hat: the thesis leaves it open; goal = within 0.6 over the last 100 of 400 steps
 x0: [3.141592653589793, 0.0]   # fixed initial condition: hanging down at rest (thesis: "the same initial condition")
 x_max: 8.593           # e_s/x_max normaliser of Tables 5.3-5.4: ||[pi, 8]||, the largest state; thesis leaves x_max open
+# Structural choices the thesis leaves open (the calibration of results/tabular/calibration/ searches them):
+x0_random: false       # true: tabular training episodes start at Pendulum-v1's random reset (greedy rollout: x0)
+prize_norm: state      # the prize (5.6) while ||x|| < prize_radius (state) or |theta| < prize_radius (angle)
+discretisation: nearest  # a state's grid point: the nearest (nearest) or the left end of its interval (interval)
 steps: 400             # N (3.3.1, 5.4.2)
 dqn:                   # Appendix A.1, deep agents on the pendulum (algo=dqn / ctdqn)
   net_arch: [128, 64]

@@ -44,6 +44,9 @@ MAX_SPEED = 8.0
 MAX_TORQUE = 2.0
 
 REWARDS = {"prize": 0, "gym": 1}  # eq. (3.8), eq. (3.9)
+PRIZE_NORMS = {"state": 0, "angle": 1}  # the prize (5.6) while ||x|| < theta, or |theta_k| < theta
+DISCRETISATIONS = {"nearest": 0, "interval": 1}  # a state's grid point: the nearest one, or the
+# left end of the interval [g_i, g_i+1) that holds it
 
 
 # --- grids of Section 3.3.1 -------------------------------------------------------------------
@@ -84,13 +87,19 @@ def midpoints(grid: np.ndarray) -> np.ndarray:
     return 0.5 * (grid[1:] + grid[:-1])
 
 
+def cuts(grid: np.ndarray, discretisation: str) -> np.ndarray:
+    """Cell boundaries on a sorted grid: the midpoints (``nearest``) or the grid points after
+    the first (``interval``: the cell of g_i is [g_i, g_i+1), values below g_0 fall in it)."""
+    return midpoints(grid) if discretisation == "nearest" else grid[1:].copy()
+
+
 # --- compiled pieces shared by both engines ---------------------------------------------------
 
 
 class Params(NamedTuple):
     """Everything the compiled loops need, as plain numbers and arrays."""
 
-    theta_mid: np.ndarray
+    theta_mid: np.ndarray  # cell boundaries of the theta grid (:func:`cuts`)
     theta_dot_mid: np.ndarray
     n_theta_dot: int
     actions: np.ndarray
@@ -105,6 +114,9 @@ class Params(NamedTuple):
     d_bar: float  # radius of mpQL's goal region G; 0 disables the correction (4.5)
     c_in: float  # correction inside G (4.5)
     c_exit: float  # correction on leaving G (4.5)
+    x0_random: bool = False  # training episodes start where Pendulum-v1's reset puts them
+    prize_angle: bool = False  # the prize (5.6) while |theta| < theta, not ||x|| < theta
+    interval: bool = False  # a state's cell: [g_i, g_i+1) (DISCRETISATIONS), not the nearest
 
 
 @njit(cache=True)
@@ -124,19 +136,26 @@ def pendulum_step(th, thdot, u):
 
 @njit(cache=True)
 def state_index(x1, x2, p):
-    """Index of the nearest grid point to x = [x1, x2] in the flattened state grid."""
-    i = np.searchsorted(p.theta_mid, x1)
-    j = np.searchsorted(p.theta_dot_mid, x2)
+    """Index of x = [x1, x2]'s cell in the flattened state grid: its nearest grid point, or
+    with ``p.interval`` the grid point at the left end of the interval that holds it."""
+    if p.interval:
+        i = np.searchsorted(p.theta_mid, x1, side="right")
+        j = np.searchsorted(p.theta_dot_mid, x2, side="right")
+    else:
+        i = np.searchsorted(p.theta_mid, x1)
+        j = np.searchsorted(p.theta_dot_mid, x2)
     return i * p.n_theta_dot + j
 
 
 @njit(cache=True)
-def reward(kind, x1_prev, x2_prev, x1, x2, u, prize, prize_radius):
-    """r(x_k, x_{k-1}, u_{k-1}): eq. (3.8) when kind == 0, eq. (3.9) when kind == 1."""
+def reward(kind, x1_prev, x2_prev, x1, x2, u, prize, prize_radius, prize_angle=False):
+    """r(x_k, x_{k-1}, u_{k-1}): eq. (3.8) when kind == 0, eq. (3.9) when kind == 1; the
+    prize (5.6) of (3.8) is paid while ||x_k|| < prize_radius (|theta_k| with prize_angle)."""
     if kind == 0:
         d_prev = x1_prev * x1_prev + 0.1 * x2_prev * x2_prev
         d = x1 * x1 + 0.1 * x2 * x2
-        rho = prize if math.sqrt(x1 * x1 + x2 * x2) < prize_radius else 0.0  # eq. (5.6)
+        near = abs(x1) if prize_angle else math.sqrt(x1 * x1 + x2 * x2)
+        rho = prize if near < prize_radius else 0.0  # eq. (5.6)
         return d_prev - d + rho
     return -(x1 * x1) - 0.1 * x2 * x2 - 0.001 * u * u
 
@@ -158,7 +177,7 @@ def tutor_index(x1, x2, K, actions):
 @njit(cache=True, inline="always")
 def transition(Q, s, a, x1, x2, nx1, nx2, u, learn, agent, p):
     """Reward, next discrete state and Q-update of one step; the engines' common middle."""
-    r = reward(p.reward, x1, x2, nx1, nx2, u, p.prize, p.prize_radius)
+    r = reward(p.reward, x1, x2, nx1, nx2, u, p.prize, p.prize_radius, p.prize_angle)
     if p.d_bar > 0.0:  # mpQL's reward r^b + c of (4.3), G = {x : ||x - x*|| < d_bar}
         r += design.correction(
             math.hypot(x1, x2) < p.d_bar, math.hypot(nx1, nx2) < p.d_bar, p.c_in, p.c_exit
@@ -191,6 +210,9 @@ def run_episodes_fast(Q, n_episodes, steps, agent, p, rng, out, traj):
     for e in range(n_episodes):
         th = p.theta0
         thd = p.theta_dot0
+        if p.x0_random:  # Pendulum-v1's reset: theta ~ U[-pi, pi], theta_dot ~ U[-1, 1]
+            th = rng.uniform(-np.pi, np.pi)
+            thd = rng.uniform(-1.0, 1.0)
         x1 = angle_normalize(th)
         x2 = thd
         s = state_index(x1, x2, p)
@@ -254,8 +276,9 @@ def run_episodes_gym(env, Q, n_episodes, steps, agent, p, rng, out, traj):
     learn = agent.rule in tab.LEARNING_RULES
     base = env.unwrapped
     for e in range(n_episodes):
-        env.reset()
-        base.state = np.array([p.theta0, p.theta_dot0], dtype=np.float64)  # fixed x_0
+        env.reset()  # its own random start, kept with p.x0_random
+        if not p.x0_random:
+            base.state = np.array([p.theta0, p.theta_dot0], dtype=np.float64)  # fixed x_0
         th, thd = base.state
         x1, x2 = float(angle_normalize(th)), float(thd)
         s = state_index(x1, x2, p)
@@ -326,7 +349,8 @@ class PolePlacementTutor:
 
 # --- the scenario -------------------------------------------------------------------------------
 
-PENDULUM_KEYS = ("reward", "prize", "prize_radius", "goal_radius", "goal_window", "x0", "x_max")
+PENDULUM_KEYS = ("reward", "prize", "prize_radius", "goal_radius", "goal_window", "x0", "x_max",
+                 "x0_random", "prize_norm", "discretisation")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -343,6 +367,10 @@ class Pendulum(Scenario):
     :param goal_window: N_hat, the goal holds when ||x_k|| < goal_radius on [N - N_hat, N]
     :param x0: the fixed initial condition [theta, theta_dot] of every episode
     :param x_max: the normaliser of e_s in Tables 5.3 and 5.4
+    :param x0_random: tabular agents' training episodes start at Pendulum-v1's random reset
+        instead of x0 (the greedy rollout still starts at x0)
+    :param prize_norm: "state" (the prize while ||x|| < prize_radius) or "angle" (|theta|)
+    :param discretisation: "nearest" (a state's nearest grid point) or "interval"
     """
 
     reward: str = "prize"
@@ -352,6 +380,9 @@ class Pendulum(Scenario):
     goal_window: int = 100
     x0: tuple[float, float] = (math.pi, 0.0)
     x_max: float = math.hypot(math.pi, MAX_SPEED)
+    x0_random: bool = False
+    prize_norm: str = "state"
+    discretisation: str = "nearest"
 
     mpql = True
 
@@ -375,6 +406,10 @@ class Pendulum(Scenario):
         real(cfg, "env.goal_radius", 0.0, lo_open=True)
         integer(cfg, "env.goal_window", 0)  # a window longer than N covers the whole episode
         real(cfg, "env.x_max", 0.0, lo_open=True)
+        choice(cfg, "env.prize_norm", set(PRIZE_NORMS))
+        choice(cfg, "env.discretisation", set(DISCRETISATIONS))
+        if not isinstance(get(cfg, "env.x0_random"), bool):
+            raise ConfigError("env.x0_random", cfg["env"]["x0_random"], "true or false")
         x0 = get(cfg, "env.x0")
         if not (isinstance(x0, (list, tuple)) and len(x0) == 2 and all(map(is_real, x0))):
             raise ConfigError("env.x0", x0, "a list of 2 finite numbers [theta, theta_dot]")
@@ -388,6 +423,14 @@ class Pendulum(Scenario):
         env = {k: cfg["env"][k] for k in PENDULUM_KEYS}
         env["x0"] = tuple(float(v) for v in env["x0"])
         return cls(**env)
+
+    def check_agent(self, cfg: dict) -> None:
+        """A random start is the tabular engines' (the deep env's episodes and its greedy
+        rollout share one reset)."""
+        if self.x0_random and "net_arch" in cfg["algo"]:
+            raise ConfigError(
+                "env.x0_random", True, "false for deep agents (a tabular agents' variant)"
+            )
 
     def check_tutor(self, tutor, cfg: dict) -> None:
         """The tabular engines compile the tutor's rule: it must be a gain K of 2 entries."""
@@ -433,8 +476,8 @@ class Pendulum(Scenario):
         """The compiled loops' view; ``mpql`` (a :class:`~ctrl_bench.design.Design`) adds the
         correction (4.5) on G = {x : ||x|| < d_bar}."""
         return Params(
-            theta_mid=midpoints(theta_grid()),
-            theta_dot_mid=midpoints(theta_dot_grid()),
+            theta_mid=cuts(theta_grid(), self.discretisation),
+            theta_dot_mid=cuts(theta_dot_grid(), self.discretisation),
             n_theta_dot=theta_dot_grid().size,
             actions=action_grid(),
             K=np.asarray(tutor.K, dtype=np.float64),
@@ -448,6 +491,9 @@ class Pendulum(Scenario):
             d_bar=float(d_bar) if mpql is not None else 0.0,
             c_in=mpql.c_in if mpql is not None else 0.0,
             c_exit=mpql.c_exit if mpql is not None else 0.0,
+            x0_random=bool(self.x0_random),
+            prize_angle=self.prize_norm == "angle",
+            interval=self.discretisation == "interval",
         )
 
     @staticmethod
@@ -489,7 +535,8 @@ class Pendulum(Scenario):
         # (3.6) for the learners, the tutor or random actions for the two baselines.
         traj = np.zeros((spec.steps + 1, 2))
         ev = np.zeros((1, N_OUT))
-        episodes_fn(Q, 1, spec.steps, agent.evaluation(), p, rng, ev, traj)
+        p0 = p._replace(x0_random=False)  # the greedy rollout starts at x0 in every variant
+        episodes_fn(Q, 1, spec.steps, agent.evaluation(), p0, rng, ev, traj)
         errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
         control = metrics.control_metrics(errors, self.goal_radius, float(ev[0, RETURN]))
         return raw(session, out, np.column_stack([traj, errors]), control)
@@ -578,7 +625,7 @@ class PendulumDeepEnv(ReplayableReset, gym.Wrapper):
         obs, _, terminated, truncated, info = self.env.step(np.array([u], dtype=np.float64))
         x_prev, self.x = self.x, self._x()
         p, sc = self._p, self.scenario
-        r = reward(p.reward, *x_prev, *self.x, u, p.prize, p.prize_radius)
+        r = reward(p.reward, *x_prev, *self.x, u, p.prize, p.prize_radius, p.prize_angle)
         self._k += 1
         outside = math.hypot(*self.x) >= sc.goal_radius
         if _in_window(self._k, self.steps, sc.goal_window) and outside:
