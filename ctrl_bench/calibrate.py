@@ -246,7 +246,7 @@ def losses(frame: pd.DataFrame, grid: dict) -> pd.DataFrame:
             row["missing"] += sessions - v.size
             total += grid["missing_penalty"] * (sessions - v.size)
             if v.size == 0:
-                row[f"{name}:mean"], row[f"{name}:z"] = None, None
+                row[f"{name}:mean"], row[f"{name}:z"] = np.nan, np.nan
                 total += grid["absent_penalty"]
                 continue
             s = float(np.std(v, ddof=1)) if v.size > 1 else float(std_t)
