@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint bench bench-compare reproduce reproduce-deep reproduce-car reproduce-beyond reproduce-epidemic tables demo clean
+.PHONY: install test lint bench bench-compare reproduce reproduce-deep reproduce-car reproduce-beyond reproduce-epidemic reproduce-calibration tables demo clean
 
 install: $(STAMP)
 
@@ -47,6 +47,7 @@ tables: install
 	bash results/build_carracing.sh
 	bash results/build_beyond.sh
 	bash results/build_epidemic.sh
+	bash results/build_calibration.sh
 	$(BIN)/python results/statistics_coverage.py --output results/statistics/coverage.md
 	$(BIN)/python results/statistics_power.py --output results/statistics/power.md
 
@@ -57,6 +58,11 @@ reproduce-deep: install
 # Chapter 6: Table 6.2 at 10,000 samples for every reading of the thesis's gaps (minutes).
 reproduce-epidemic: install
 	bash results/reproduce_epidemic.sh
+
+# The pre-registered calibration of the tabular QL rows and its held-out test (about 30 minutes;
+# results/tabular/calibration/PROTOCOL.md).
+reproduce-calibration: install
+	bash results/reproduce_calibration.sh
 
 # Beyond the thesis: CartPole-v1 and MountainCar-v0 with their tutors, S = 5 (about 30 minutes).
 reproduce-beyond: install

@@ -266,6 +266,21 @@ def top(csv: Path, grid: dict, k: int) -> list[str]:
     return list(losses(read(csv), grid)["point"].head(k))
 
 
+def overrides(grid: dict, pid: str) -> list[str]:
+    """The command-line overrides that run point ``pid`` with ``ctrl-bench run``: its keys and
+    the grid's tied keys (``key=value``, Hydra's syntax)."""
+    by_id = {point_id(p): p for p in points(grid)}
+    if pid not in by_id:
+        raise CalibrationError(f"point not in the grid: {pid}")
+    point = by_id[pid]
+    out = [f"{k}={_text(v)}" for k, v in point.items()]
+    for key, source in (grid.get("tie") or {}).items():
+        if source not in point:
+            raise CalibrationError(f"tie {key}: {source} is not a key of the grid's points")
+        out.append(f"{key}={_text(point[source])}")
+    return out
+
+
 def read(csv: Path) -> pd.DataFrame:
     csv = Path(csv)
     if not csv.exists():

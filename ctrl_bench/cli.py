@@ -492,6 +492,10 @@ def cmd_calibrate(ns: argparse.Namespace) -> int:
             path = calibrate.run(ns.grid, ns.out, ns.sessions, ns.seed, only, ns.jobs)
             print(path)
             return 0
+        if ns.action == "best":
+            grid = calibrate.load_grid(ns.grid)
+            print(" ".join(calibrate.overrides(grid, calibrate.top(ns.results, grid, ns.rank)[-1])))
+            return 0
         text = calibrate.render(ns.grid, ns.screening, ns.candidates)
     except calibrate.CalibrationError as e:
         fail(str(e))
@@ -576,6 +580,12 @@ def main(argv: list[str] | None = None) -> int:
     ct.add_argument("--screening", required=True, type=Path)
     ct.add_argument("--candidates", type=Path)
     ct.add_argument("--output", "-o", type=Path, help="write to this file instead of stdout")
+    cb = cs.add_parser(
+        "best", help="print the ctrl-bench run overrides of a results CSV's best point"
+    )
+    cb.add_argument("--grid", required=True, type=Path)
+    cb.add_argument("--results", required=True, type=Path, help="a calibration CSV")
+    cb.add_argument("--rank", type=int, default=1, help="1: the best, 2: the runner-up, ...")
     ns = ap.parse_args(argv)
     if ns.command == "calibrate":
         return cmd_calibrate(ns)

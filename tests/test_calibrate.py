@@ -100,6 +100,11 @@ def test_points_are_the_declared_product():
     cfg = calibrate.config_for(base, GRID, pts[1], sessions=3, seed=7)
     assert cfg["algo"]["alpha"] == 0.5 and cfg["env"]["prize_norm"] == "angle"
     assert cfg["algo"]["epsilon_c"] == 0.02 and (cfg["sessions"], cfg["seed"]) == (3, 7)
+    grid2 = {**GRID, "learning": {"algo.alpha": [0.5], "algo.epsilon": [0.02]}}
+    pid = "algo.alpha=0.5 algo.epsilon=0.02 env.prize_norm=angle"
+    assert calibrate.overrides(grid2, pid) == [
+        "algo.alpha=0.5", "algo.epsilon=0.02", "env.prize_norm=angle", "algo.epsilon_c=0.02"
+    ]  # fmt: skip
     with pytest.raises(calibrate.CalibrationError, match="not a key"):
         calibrate.config_for(base, {**GRID, "tie": {}}, {"env.nope": 1}, 1, 0)
 
