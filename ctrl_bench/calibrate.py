@@ -29,6 +29,7 @@ from ctrl_bench import metrics
 from ctrl_bench.checks import ConfigError
 from ctrl_bench.records import GOAL, RETURN
 
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"  # as ctrl_bench.cli's
 METRICS = ("E_t", "J_avg", "J_avg_t", "k_s", "e_s", "J_greedy")
 GRID_KEYS = ("base", "tie", "learning", "structural", "targets", "thesis_sessions",
              "missing_penalty", "absent_penalty", "reproduced_loss")  # fmt: skip
@@ -100,13 +101,20 @@ def _get(cfg: dict, key: str):
 
 def base_configs(grid: dict) -> dict:
     """The composed, resolved config of each reward's rows (``grid["base"]``)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
     from omegaconf import OmegaConf
-
-    from ctrl_bench.cli import _compose
+    from omegaconf.errors import OmegaConfBaseException
 
     out = {}
     for reward, overrides in grid["base"].items():
-        cfg = OmegaConf.to_container(_compose(list(overrides)), resolve=True)
+        try:
+            with initialize_config_dir(version_base=None, config_dir=str(CONF_DIR)):
+                composed = compose("config", overrides=list(overrides))
+            cfg = OmegaConf.to_container(composed, resolve=True)
+        except (HydraException, OmegaConfBaseException) as e:
+            msg = " ".join(str(e).split())
+            raise CalibrationError(f"base.{reward} {list(overrides)}: {msg}") from None
         cfg.pop("hydra", None)
         out[reward] = cfg
     return out

@@ -156,6 +156,10 @@ BAD = [
     (["env=carracing", "algo=dqn", "tutor.road_grey=[200,100]"], "tutor.road_grey"),
     (["algo=dqn", "algo.policy=rnn"], "algo.policy"),
     (["checkpoint_every=-1"], "checkpoint_every"),
+    (["env.prize_norm=theta"], "env.prize_norm"),
+    (["env.discretisation=floor"], "env.discretisation"),
+    (["env.x0_random=3"], "env.x0_random"),
+    (["algo=dqn", "env.x0_random=true"], "env.x0_random"),
 ]
 
 
