@@ -188,13 +188,21 @@ def run(
         old = pd.read_csv(out)
         if len(old):
             first = old.iloc[0]
-            if (int(first["sessions"]), int(first["seed"])) != (sessions, seed):
+            e_new = int(episodes if episodes is not None else bases[next(iter(bases))]["episodes"])
+            held = (int(first["sessions"]), int(first["seed"]), int(first["episodes"]))
+            if held != (sessions, seed, e_new):
                 raise CalibrationError(
-                    f"{out}: holds S = {first['sessions']}, seed {first['seed']}; this run is "
-                    f"S = {sessions}, seed {seed} (name another --out)"
+                    f"{out}: holds S = {held[0]}, seed {held[1]}, E = {held[2]}; this run is "
+                    f"S = {sessions}, seed {seed}, E = {e_new} (name another --out)"
                 )
             counts = old.groupby(["point", "reward"]).size()
-            done = {k for k, n in counts.items() if n == sessions}
+            partial = [k for k, n in counts.items() if n != sessions]
+            if partial:
+                raise CalibrationError(
+                    f"{out}: {partial[0]} has {counts[partial[0]]} sessions, not {sessions} "
+                    "(a damaged file: remove those rows)"
+                )
+            done = set(counts.index)
     tasks = []
     for p in todo:
         for reward, base in bases.items():
@@ -208,6 +216,7 @@ def run(
                 raise CalibrationError(f"point {pid}, reward {reward}: {e}") from None
             tasks.append((pid, reward, cfg))
     started, t0 = time.strftime("%Y-%m-%dT%H:%M:%S%z"), time.perf_counter()
+    commit = git_commit()  # the code that trains, as it is now
     out.parent.mkdir(parents=True, exist_ok=True)
     print(f"calibrate: {len(tasks)} (point, reward) jobs to run, {len(done)} done", file=log)
     n_jobs = jobs or usable_cores()
@@ -226,7 +235,7 @@ def run(
                 )
     prov = out.with_suffix(".json")
     history = json.loads(prov.read_text()).get("history", []) if prov.exists() else []
-    history.append({"command": sys.argv, "git_commit": git_commit(), "started": started,
+    history.append({"command": sys.argv, "git_commit": commit, "started": started,
                     "wall_seconds": round(time.perf_counter() - t0, 1), "jobs": len(tasks),
                     "workers": n_jobs, "machine": machine(),
                     "versions": package_versions()})  # fmt: skip

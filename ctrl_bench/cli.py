@@ -494,7 +494,10 @@ def cmd_calibrate(ns: argparse.Namespace) -> int:
             return 0
         if ns.action == "best":
             grid = calibrate.load_grid(ns.grid)
-            print(" ".join(calibrate.overrides(grid, calibrate.top(ns.results, grid, ns.rank)[-1])))
+            ranked = calibrate.top(ns.results, grid, ns.rank)
+            if not 1 <= ns.rank <= len(ranked) or len(ranked) < ns.rank:
+                fail(f"--rank {ns.rank}: {ns.results} has {len(ranked)} points")
+            print(" ".join(calibrate.overrides(grid, ranked[-1])))
             return 0
         text = calibrate.render(ns.grid, ns.screening, ns.candidates)
     except calibrate.CalibrationError as e:

@@ -107,6 +107,22 @@ def main() -> None:
         lines.append(
             f"| {claim} | {_d(a)} | {verdict(a, direction)} | {_d(c)} | {verdict(c, direction)} |"
         )
+    lowest = [("5.3", "CTQL"), ("5.4", "pCTQL (ω = 0.01)")]  # claims 5 and 6 as printed: lowest
+    lines += [
+        "",
+        "Claims 5 and 6 say *lowest*: the row of lowest mean e_s/x_max in each table.",
+        "",
+        "| table | the thesis's lowest | a priori: lowest (mean) | calibrated: lowest (mean) |",
+        "|---|---|---|---|",
+    ]
+    for table, row in lowest:
+        cells = []
+        for folder in (prior, cal):
+            e = load(folder, table).xs("e_s_over_xmax", level="metric")["mean"]
+            cells.append(
+                f"{e.idxmin()} ({e.min():.2f})" + (" = the claim" if e.idxmin() == row else "")
+            )
+        lines.append(f"| {table} | {row} | {cells[0]} | {cells[1]} |")
     share = {"a priori": [0, 0], "calibrated": [0, 0], "held out, a priori": [0, 0],
              "held out, calibrated": [0, 0]}  # fmt: skip
     cells = [

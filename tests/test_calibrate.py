@@ -65,6 +65,14 @@ def test_random_start_trains_from_resets_and_evaluates_from_x0():
     assert np.array_equal(again["out"], b["out"])  # same seed, same records
 
 
+def test_both_engines_give_the_same_records_with_a_random_start():
+    fast = build_spec(_cfg(x0_random=True) | {"episodes": 3})
+    gym = build_spec(_cfg(x0_random=True) | {"episodes": 3, "engine": "gym"})
+    a = run_session(fast, 0, session_seeds(0, 1)[0])
+    b = run_session(gym, 0, session_seeds(0, 1)[0])
+    assert np.array_equal(a["out"], b["out"]) and np.allclose(a["traj"], b["traj"])
+
+
 def test_variant_keys_are_validated():
     with pytest.raises(ConfigError, match="env.prize_norm"):
         build_spec(_cfg(prize_norm="theta"))
@@ -72,6 +80,8 @@ def test_variant_keys_are_validated():
         build_spec(_cfg(discretisation="floor"))
     with pytest.raises(ConfigError, match="env.x0_random"):
         build_spec(_cfg(x0_random="yes"))
+    with pytest.raises(ValueError, match="discretisation"):
+        pend.Pendulum(discretisation="floor")
 
 
 GRID = {

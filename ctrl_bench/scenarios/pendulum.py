@@ -276,9 +276,11 @@ def run_episodes_gym(env, Q, n_episodes, steps, agent, p, rng, out, traj):
     learn = agent.rule in tab.LEARNING_RULES
     base = env.unwrapped
     for e in range(n_episodes):
-        env.reset()  # its own random start, kept with p.x0_random
-        if not p.x0_random:
-            base.state = np.array([p.theta0, p.theta_dot0], dtype=np.float64)  # fixed x_0
+        env.reset()
+        th0, thd0 = p.theta0, p.theta_dot0  # fixed x_0
+        if p.x0_random:  # Pendulum-v1's reset distribution, drawn as the fast engine draws it
+            th0, thd0 = rng.uniform(-np.pi, np.pi), rng.uniform(-1.0, 1.0)
+        base.state = np.array([th0, thd0], dtype=np.float64)
         th, thd = base.state
         x1, x2 = float(angle_normalize(th)), float(thd)
         s = state_index(x1, x2, p)
@@ -367,8 +369,9 @@ class Pendulum(Scenario):
     :param goal_window: N_hat, the goal holds when ||x_k|| < goal_radius on [N - N_hat, N]
     :param x0: the fixed initial condition [theta, theta_dot] of every episode
     :param x_max: the normaliser of e_s in Tables 5.3 and 5.4
-    :param x0_random: tabular agents' training episodes start at Pendulum-v1's random reset
-        instead of x0 (the greedy rollout still starts at x0)
+    :param x0_random: tabular agents' training episodes start where Pendulum-v1's reset would
+        put them (theta ~ U[-pi, pi], theta_dot ~ U[-1, 1], drawn from the session's generator
+        by both engines) instead of x0 (the greedy rollout still starts at x0)
     :param prize_norm: "state" (the prize while ||x|| < prize_radius) or "angle" (|theta|)
     :param discretisation: "nearest" (a state's nearest grid point) or "interval"
     """
@@ -389,6 +392,12 @@ class Pendulum(Scenario):
     def __post_init__(self):
         if self.reward not in REWARDS:
             raise ValueError(f"reward={self.reward!r}: allowed {sorted(REWARDS)}")
+        if self.prize_norm not in PRIZE_NORMS:
+            raise ValueError(f"prize_norm={self.prize_norm!r}: allowed {sorted(PRIZE_NORMS)}")
+        if self.discretisation not in DISCRETISATIONS:
+            raise ValueError(
+                f"discretisation={self.discretisation!r}: allowed {sorted(DISCRETISATIONS)}"
+            )
 
     @property
     def tabular(self) -> bool:
