@@ -468,11 +468,18 @@ def test_ctrl_c_on_the_terminal_prints_one_line_and_exits_130(tmp_path):
 
 def test_a_killed_parent_takes_its_workers_with_it(tmp_path):
     out = tmp_path / "run"
-    proc = _popen(["run", *SLOW, "sessions=2", "jobs=2", f"out={out}"])
+    # long sessions (it is killed long before they end): SLOW's alone can finish within 2 s
+    longer = [a if not a.startswith("episodes=") else "episodes=2000" for a in SLOW]
+    proc = _popen(["run", *longer, "sessions=2", "jobs=2", f"out={out}"])
     _wait_for(out / "run.json", proc)
-    time.sleep(2.0)
+    t0 = time.monotonic()
     kids = _children(proc.pid)
-    assert kids
+    while not kids and time.monotonic() - t0 < 30:  # the workers start
+        time.sleep(0.1)
+        kids = _children(proc.pid)
+    time.sleep(1.0)
+    kids = _children(proc.pid)
+    assert kids and proc.poll() is None
     proc.kill()
     proc.communicate(timeout=30)
     t0 = time.monotonic()
