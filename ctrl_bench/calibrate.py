@@ -138,11 +138,9 @@ def config_for(base: dict, grid: dict, point: dict, sessions: int, seed: int, ep
 
 def _train(task) -> list[dict]:
     """One (point, reward): every session, in this worker; per-session metrics."""
-    from ctrl_bench.config import build_spec
     from ctrl_bench.runner import run_session, session_seeds
 
-    pid, reward, cfg = task
-    spec = build_spec(cfg)
+    pid, reward, spec = task  # built and checked in the parent
     rows = []
     for s, seq in enumerate(session_seeds(spec.seed, spec.sessions)):
         raw = run_session(spec, s, seq)
@@ -211,10 +209,10 @@ def run(
                 continue
             cfg = config_for(base, grid, p, sessions, seed, episodes)
             try:
-                build_spec(cfg)  # every config is checked before any training
+                spec = build_spec(cfg)  # every config is checked before any training
             except ConfigError as e:
                 raise CalibrationError(f"point {pid}, reward {reward}: {e}") from None
-            tasks.append((pid, reward, cfg))
+            tasks.append((pid, reward, spec))
     started, t0 = time.strftime("%Y-%m-%dT%H:%M:%S%z"), time.perf_counter()
     commit = git_commit()  # the code that trains, as it is now
     out.parent.mkdir(parents=True, exist_ok=True)

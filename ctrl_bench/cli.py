@@ -377,8 +377,22 @@ def _sigterm(signum, frame):
 # --- table and plot ----------------------------------------------------------------------------
 
 
+def _emit(text: str, output: Path | None) -> int:
+    """Write a command's text to ``output`` (atomically), or to stdout without one."""
+    from ctrl_bench import io
+
+    if output:
+        try:
+            io.write_text(output, text)
+        except io.WriteError as e:
+            fail(f"--output: {e}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def cmd_table(ns: argparse.Namespace) -> int:
-    from ctrl_bench import io, tables
+    from ctrl_bench import tables
 
     if ns.output is not None and ns.output.is_dir():
         fail(f"--output {ns.output}: is a folder; name a file")
@@ -393,14 +407,7 @@ def cmd_table(ns: argparse.Namespace) -> int:
             )
     except tables.TableError as e:
         fail(str(e))
-    if ns.output:
-        try:
-            io.write_text(ns.output, text)
-        except io.WriteError as e:
-            fail(f"--output: {e}")
-    else:
-        sys.stdout.write(text)
-    return 0
+    return _emit(text, ns.output)
 
 
 def cmd_plot(ns: argparse.Namespace) -> int:
@@ -480,7 +487,7 @@ def cmd_report(ns: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(ns: argparse.Namespace) -> int:
-    from ctrl_bench import calibrate, io
+    from ctrl_bench import calibrate
 
     try:
         if ns.action == "run":
@@ -502,14 +509,7 @@ def cmd_calibrate(ns: argparse.Namespace) -> int:
         text = calibrate.render(ns.grid, ns.screening, ns.candidates)
     except calibrate.CalibrationError as e:
         fail(str(e))
-    if ns.output:
-        try:
-            io.write_text(ns.output, text)
-        except io.WriteError as e:
-            fail(f"--output: {e}")
-    else:
-        sys.stdout.write(text)
-    return 0
+    return _emit(text, ns.output)
 
 
 def main(argv: list[str] | None = None) -> int:

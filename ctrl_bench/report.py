@@ -34,6 +34,7 @@ from ctrl_bench.results import (
     TableError,
     find_runs,
     find_sample_runs,
+    flat,
     row_key,
     row_label,
     row_order,
@@ -381,16 +382,6 @@ def _section_html(s: Section) -> str:
 # --- provenance and config per row ------------------------------------------------------------
 
 
-def _flatten(node, prefix: str = "") -> dict:
-    out = {}
-    for key, value in node.items():
-        if isinstance(value, dict) and value:
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
 def _value(v) -> str:
     text = "absent" if v is _ABSENT else json.dumps(v, default=str, ensure_ascii=False)
     return text if len(text) <= 60 else text[:57] + "..."
@@ -403,7 +394,7 @@ NOT_COMPARED = ("out",)  # where a run was written, not what it ran
 def config_changes(a: dict, b: dict) -> list[tuple[str, str, str]]:
     """Every key (dotted, sorted) whose value differs between two configs, but ``out``, with
     both values (``absent`` where a config lacks it)."""
-    fa, fb = _flatten(a), _flatten(b)
+    fa, fb = flat(a), flat(b)
     changes = []
     for key in sorted(set(fa) | set(fb)):
         if key in NOT_COMPARED:

@@ -414,11 +414,12 @@ def find_runs(root: Path) -> list[Run]:
 POOL_FREE_KEYS = (*IGNORED_FOR_RESUME, "seed", "session", "sessions")
 
 
-def _flat(config: dict, prefix: str = "") -> dict:
+def flat(config: dict, prefix: str = "") -> dict:
+    """A nested config as one level of dotted keys (an empty dict stays a value)."""
     out = {}
     for key, value in config.items():
         if isinstance(value, dict) and value:
-            out.update(_flat(value, f"{prefix}{key}."))
+            out.update(flat(value, f"{prefix}{key}."))
         else:
             out[f"{prefix}{key}"] = value
     return out
@@ -436,7 +437,7 @@ def config_difference(a: dict, b: dict) -> tuple[str, object, object] | None:
     key added to the config after some runs were made (rundir.key_defaults: new keys, and the
     scenario and tutor targets an older config's env.name stood for) and missing from one
     config equals its default there."""
-    fa, fb = _flat(a), _flat(b)
+    fa, fb = flat(a), flat(b)
     defaults = {**key_defaults(a), **key_defaults(b)}
     for key in sorted(set(fa) | set(fb)):
         if key in POOL_FREE_KEYS:
