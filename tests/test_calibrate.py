@@ -27,7 +27,7 @@ def test_interval_discretisation_maps_to_the_left_end_of_the_cell():
         assert th[i] <= x1 < th[i + 1] and thd[j] <= x2 < thd[j + 1]
     assert pend.state_index(0.0, 0.0, p) == np.flatnonzero(th == 0)[0] * thd.size + 18
     assert divmod(int(pend.state_index(-4.0, -9.0, p)), thd.size) == (0, 0)  # below g_0: cell 0
-    near = sc.params(pend.PolePlacementTutor([5.83, 1.83]))._replace(interval=False)
+    near = sc.params(pend.PolePlacementTutor([5.83, 1.83]))
     near = near._replace(theta_mid=pend.midpoints(th), theta_dot_mid=pend.midpoints(thd))
     assert pend.state_index(0.005, 0.0, p) != pend.state_index(-0.005, 0.0, p)
     assert pend.state_index(0.005, 0.0, near) == pend.state_index(-0.005, 0.0, near)

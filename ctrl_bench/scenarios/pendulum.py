@@ -88,9 +88,13 @@ def midpoints(grid: np.ndarray) -> np.ndarray:
 
 
 def cuts(grid: np.ndarray, discretisation: str) -> np.ndarray:
-    """Cell boundaries on a sorted grid: the midpoints (``nearest``) or the grid points after
-    the first (``interval``: the cell of g_i is [g_i, g_i+1), values below g_0 fall in it)."""
-    return midpoints(grid) if discretisation == "nearest" else grid[1:].copy()
+    """Cell boundaries on a sorted grid for :func:`state_index`'s search: the midpoints
+    (``nearest``), or (``interval``: the cell of g_i is [g_i, g_i+1), values below g_0 fall in
+    it) the float just below each grid point after the first, so that counting the boundaries
+    strictly below x counts the grid points at or below it."""
+    if discretisation == "nearest":
+        return midpoints(grid)
+    return np.nextafter(grid[1:], -np.inf)
 
 
 # --- compiled pieces shared by both engines ---------------------------------------------------
@@ -116,7 +120,6 @@ class Params(NamedTuple):
     c_exit: float  # correction on leaving G (4.5)
     x0_random: bool = False  # training episodes start where Pendulum-v1's reset puts them
     prize_angle: bool = False  # the prize (5.6) while |theta| < theta, not ||x|| < theta
-    interval: bool = False  # a state's cell: [g_i, g_i+1) (DISCRETISATIONS), not the nearest
 
 
 @njit(cache=True)
@@ -136,14 +139,10 @@ def pendulum_step(th, thdot, u):
 
 @njit(cache=True)
 def state_index(x1, x2, p):
-    """Index of x = [x1, x2]'s cell in the flattened state grid: its nearest grid point, or
-    with ``p.interval`` the grid point at the left end of the interval that holds it."""
-    if p.interval:
-        i = np.searchsorted(p.theta_mid, x1, side="right")
-        j = np.searchsorted(p.theta_dot_mid, x2, side="right")
-    else:
-        i = np.searchsorted(p.theta_mid, x1)
-        j = np.searchsorted(p.theta_dot_mid, x2)
+    """Index of x = [x1, x2]'s cell in the flattened state grid, between the boundaries of
+    :func:`cuts`: its nearest grid point, or the left end of the interval that holds it."""
+    i = np.searchsorted(p.theta_mid, x1)
+    j = np.searchsorted(p.theta_dot_mid, x2)
     return i * p.n_theta_dot + j
 
 
@@ -502,7 +501,6 @@ class Pendulum(Scenario):
             c_exit=mpql.c_exit if mpql is not None else 0.0,
             x0_random=bool(self.x0_random),
             prize_angle=self.prize_norm == "angle",
-            interval=self.discretisation == "interval",
         )
 
     @staticmethod
