@@ -140,7 +140,9 @@ def tasks_for(stage: int) -> list[tuple]:
     if stage == 2:
         keep = set(stage2_settings(read(1)))
         pts = [p for p in pts if calibrate.point_id(p) in keep]
-    bases = calibrate.base_configs({"base": {a: ["env=herding", f"algo={a}"] for a in ALGOS[stage]}})
+    bases = calibrate.base_configs(
+        {"base": {a: ["env=herding", f"algo={a}"] for a in ALGOS[stage]}}
+    )
     tasks, seen = [], set()
     for p in pts:
         for algo, episodes in ALGOS[stage].items():
@@ -191,9 +193,26 @@ def run(stage: int, jobs: int | None) -> None:
     history = json.loads(prov.read_text())["history"] if prov.exists() else []
     history.append({"command": ["python", *sys.argv], "git_commit": commit, "started": started,
                     "wall_seconds": round(time.perf_counter() - t0, 1), "sessions": len(todo),
-                    "workers": n_jobs, "machine": machine(), "versions": package_versions()})  # fmt: skip
+                    "workers": n_jobs, "machine": machine(),
+                    "versions": package_versions()})  # fmt: skip
     prov.write_text(json.dumps({"stage": stage, "seed": SEEDS[stage], "sessions": S,
                                 "history": history}, indent=2) + "\n")  # fmt: skip
+
+
+def _spread(s1: pd.DataFrame) -> str:
+    """How often, and how fast, the tutor's rollout and CTQL's first episode reach the goal."""
+    tut, ct = s1[s1["algo"] == "tutor"], s1[s1["algo"] == "ctql"]
+
+    def times(v: pd.Series) -> str:
+        v = v.dropna()
+        return f"median {v.median():.1f} s, max {v.max():.1f} s" if len(v) else "never"
+
+    return (
+        f"Over all {len(tut)} sessions: the tutor's rollout reaches the goal and stays in "
+        f"{int(tut['k_s'].notna().sum())} (settling {times(tut['settling_greedy'])}); CTQL's "
+        f"first episode reaches it in {int(ct['goal_first'].sum())} "
+        f"({times(ct['settling_first'])}; the thesis's takes about 68 s)."
+    )
 
 
 def _yes(b) -> str:
@@ -219,6 +238,8 @@ def render() -> str:
         f"| 1. the tutor alone fails (k_s N.A. in 3/3) | {int(v1['claim1'].sum())}/{n} |",
         f"| 3. CTQL's first episode reaches the goal (>= 2/3) | {int(v1['claim3'].sum())}/{n} |",
         f"| 1 and 3 | {int((v1['claim1'] & v1['claim3']).sum())}/{n} |",
+        "",
+        _spread(s1),
         "",
         "Per value of each parameter: settings where claim 1 / claim 3 holds.",
         "",
