@@ -195,9 +195,12 @@ def _validate_deep(cfg: dict) -> None:
     integer(cfg, "algo.learning_starts", 0)
     integer(cfg, "algo.snapshot_episode", 1)
     choice(cfg, "algo.policy", {"mlp", "cnn"})
-    if cfg["engine"] != "fast":
+    if cfg["engine"] == "fast" and cfg["algo"]["policy"] != "mlp":
         raise ConfigError(
-            "engine", cfg["engine"], "deep agents run on gymnasium: leave engine=fast"
+            "engine",
+            cfg["engine"],
+            "the fast deep engine batches MLP Q-networks; a CNN policy (car racing) trains on "
+            "stable-baselines3: engine=gym",
         )
 
 

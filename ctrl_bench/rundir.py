@@ -48,6 +48,7 @@ NEW_KEY_DEFAULTS = {"algo.policy": "mlp"}
 SCENARIO_KEY_DEFAULTS = {
     "pendulum": {"env.x0_random": False, "env.prize_norm": "state",
                  "env.discretisation": "nearest"},
+    "carracing": {"env.engine": "gym"},
 }  # fmt: skip
 # configs written before the Scenario interface name no _target_: their env.name said which
 # scenario and which tutor ran, and these are the targets that reproduce them (strings only:

@@ -164,10 +164,27 @@ def run_session(
     :raises NumericalFault: when a return or a Q-value becomes NaN or infinite
     """
     if isinstance(spec.agent, DeepAgent):
+        if lockstep(spec):
+            prints = {session: fingerprint} if fingerprint is not None else None
+            return run_group(spec, [(session, seed)], progress, prints)[0]
         return run_deep_session(spec, session, seed, progress, fingerprint)
     if spec.scenario.tabular:
         return spec.scenario.run_tabular(spec, session, seed, progress)
     return run_policy_session(spec, session, seed, progress)
+
+
+def lockstep(spec: RunSpec) -> bool:
+    """Whether the run's sessions train together on the fast deep engine
+    (:mod:`ctrl_bench.agents.lockstep`): DQN / CT-DQN with ``engine=fast``."""
+    return isinstance(spec.agent, DeepAgent) and spec.engine == "fast"
+
+
+def run_group(spec: RunSpec, items: list, progress=None, fingerprints=None) -> list[dict]:
+    """Sessions ``items`` ((index, seed sequence), ...) trained together on the fast deep
+    engine; their raw results in the order they finished."""
+    from ctrl_bench.agents.lockstep import run_sessions
+
+    return list(run_sessions(spec, items, progress, fingerprints))
 
 
 def greedy(model):
@@ -702,6 +719,9 @@ def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress, fingerprints=N
     """
     fingerprints = fingerprints or {}
     jobs = min(spec.jobs or usable_cores(), len(todo))
+    if lockstep(spec):  # the fast deep engine: the sessions in ``jobs`` groups, one a process
+        yield from _iter_groups(spec, todo, progress, fingerprints, jobs, rescued)
+        return
     if jobs <= 1:
         for i, s in todo.items():
             yield run_session(spec, i, s, progress.episodes, fingerprints.get(i))
@@ -739,6 +759,56 @@ def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress, fingerprints=N
         if rescued is not None:
             left = unsaved | {f for f in pending if f.done() and not f.cancelled()}
             rescued += [f.result() for f in left if f.exception() is None]
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        q.close()
+        q.join_thread()
+
+
+def _iter_groups(spec, todo: dict, progress, fingerprints: dict, jobs: int, rescued):
+    """The fast deep engine's sessions, dealt round-robin into ``jobs`` groups. One group runs
+    in this process and yields each session as it finishes; several run one per worker, each
+    handing back its sessions when the whole group is done (their checkpoints, when on, keep
+    the work of a group that is stopped)."""
+    from ctrl_bench.agents.lockstep import run_sessions
+
+    items = list(todo.items())
+    if jobs <= 1:
+        yield from run_sessions(spec, items, progress.episodes, fingerprints)
+        return
+    groups = [items[g::jobs] for g in range(jobs)]
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    pool = ProcessPoolExecutor(
+        jobs, mp_context=ctx, initializer=_init_worker, initargs=(q, os.getpid())
+    )
+    pending: set = set()
+    unsaved: list = []
+    try:
+        with _signals_held():
+            for g in groups:
+                prints = {i: fingerprints.get(i) for i, _ in g}
+                pending.add(pool.submit(run_group, spec, g, _QueueProgress(), prints))
+        while pending:
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            _drain(q, progress)
+            for f in done:
+                if f.exception() is None:
+                    unsaved += f.result()
+            while unsaved:
+                yield unsaved.pop(0)
+            failed = [f for f in done if f.exception() is not None]
+            if failed:
+                raise failed[0].exception()
+        _drain(q, progress)
+    except BaseException:  # noqa: B036 - Ctrl-C, SIGTERM, GeneratorExit: stop the workers
+        _kill(pool)
+        if rescued is not None:
+            rescued += unsaved
+            for f in pending:
+                if f.done() and not f.cancelled() and f.exception() is None:
+                    rescued += f.result()
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -910,6 +980,7 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
         "wall_seconds": round(time.perf_counter() - t0, 3),
         "cpu_count": os.cpu_count(),
         "engine": spec.engine,
+        "trainer": trainer(spec),
         "sessions_resumed": sorted(set(wanted) - set(todo)),
         "spec": asdict(spec),
         "sessions": per_session,
@@ -932,6 +1003,15 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
                         *ordered[0]["files"]]  # fmt: skip
     io.write_json(run_dir / "run.json", summary)
     return summary
+
+
+def trainer(spec: RunSpec) -> str:
+    """What trained the sessions, for run.json: the engine's module or class."""
+    if lockstep(spec):
+        return "ctrl_bench.agents.lockstep (fast deep engine, sessions in lockstep)"
+    if isinstance(spec.agent, DeepAgent):
+        return "ctrl_bench.agents.ctdqn.CTDQN (stable-baselines3 DQN)"
+    return f"{spec.engine} engine"
 
 
 HISTORY_KEYS = (

@@ -138,7 +138,7 @@ BAD = [
     (["algo=dqn", "algo.batch_size=0"], "algo.batch_size"),
     (["algo=dqn", "algo.learning_starts=-1"], "algo.learning_starts"),
     (["algo=dqn", "algo.snapshot_episode=0"], "algo.snapshot_episode"),
-    (["algo=dqn", "engine=gym"], "engine"),
+    (["env=carracing", "algo=dqn", "engine=fast"], "engine"),
     (["env=herding", "algo=dqn"], "algo"),
     (["env=herding", "env.dt=0"], "env.dt"),
     (["env=herding", "env.grid.rho_hat=0"], "env.grid.rho_hat"),

@@ -4,7 +4,7 @@ checkpoints and run again writes the records of an uninterrupted run, byte for b
 import numpy as np
 import pytest
 
-from ctrl_bench import checkpoints, cli
+from ctrl_bench import checkpoints, cli, runner
 from ctrl_bench.agents import ctdqn
 
 TINY = ["algo=ctdqn", "omega=0.5", "sessions=1", "episodes=6", "jobs=1", "algo.net_arch=[16]",
@@ -17,7 +17,9 @@ class _Interrupt(Exception):
 
 
 def _stop_after(monkeypatch, episodes: int) -> None:
-    """Make the next session stop (raise) once ``episodes`` episodes are recorded."""
+    """Make the next session stop (raise) once ``episodes`` episodes are recorded: on the
+    reference engine inside its recorder, on the fast engine at its progress report (both come
+    right after the episode's records, before its transition is stored)."""
 
     class Recorder(ctdqn.EpisodeRecorder):
         def _on_step(self) -> bool:
@@ -27,12 +29,25 @@ def _stop_after(monkeypatch, episodes: int) -> None:
             return going
 
     monkeypatch.setattr(ctdqn, "EpisodeRecorder", Recorder)
+    seen = {"n": 0}
+    real = runner.Progress.episodes
+
+    def episodes_done(self, session, n):
+        real(self, session, n)
+        seen["n"] += n
+        if seen["n"] == episodes:
+            raise _Interrupt
+
+    monkeypatch.setattr(runner.Progress, "episodes", episodes_done)
 
 
+@pytest.mark.parametrize("engine", ["gym", "fast"])
 @pytest.mark.parametrize("env", ["lunar", "pendulum"])
-def test_an_interrupted_deep_session_resumes_to_the_same_records(tmp_path, monkeypatch, env):
+def test_an_interrupted_deep_session_resumes_to_the_same_records(
+    tmp_path, monkeypatch, env, engine
+):
     monkeypatch.setenv("HYDRA_FULL_ERROR", "1")  # the interrupt reaches us, not a sys.exit
-    args = ["run", f"env={env}", f"steps={STEPS[env]}", *TINY]
+    args = ["run", f"env={env}", f"steps={STEPS[env]}", f"engine={engine}", *TINY]
     cli.main([*args, f"out={tmp_path / 'whole'}"])  # no checkpoints at all
 
     cut = tmp_path / "cut"

@@ -2,7 +2,7 @@
 (the Scenario interface) cannot change what a run records without a test saying so.
 
 The pins under ``tests/pins/`` were written by the code of commit 866f50d (before the
-hardening of the runner) and are compared to 7 significant digits, the precision a rounding
+hardening of the runner; the ``_fast`` ones by the fast deep engine's first commit) and are compared to 7 significant digits, the precision a rounding
 difference between two kinds of CPU leaves alone on runs this short. To write them anew after
 a change that is meant to change records: ``python tests/test_pins.py``.
 """
@@ -27,15 +27,21 @@ RUNS = {
     "pendulum_random": ["algo=random", "sessions=1", "episodes=3", "seed=6"],
     "herding_ctql": ["env=herding", "algo=ctql", "sessions=1", "episodes=2", "steps=300",
                      "seed=7"],
-    "pendulum_ctdqn": ["env=pendulum", "algo=ctdqn", "omega=0.2", "steps=60",
+    # the deep reference engine (stable-baselines3), pinned before the fast engine existed
+    "pendulum_ctdqn": ["env=pendulum", "algo=ctdqn", "omega=0.2", "steps=60", "engine=gym",
                        "algo.snapshot_episode=1", "seed=8", *DEEP],
-    "lunar_ctdqn": ["env=lunar", "algo=ctdqn", "omega=0.2", "steps=80",
+    "lunar_ctdqn": ["env=lunar", "algo=ctdqn", "omega=0.2", "steps=80", "engine=gym",
                     "algo.snapshot_episode=1", "seed=9", *DEEP],
     "lunar_dqn": ["env=lunar", "algo=dqn", "steps=80", "algo.snapshot_episode=1", "seed=10",
-                  *DEEP],
+                  "engine=gym", *DEEP],
     "carracing_ctdqn": ["env=carracing", "algo=ctdqn", "omega=0.5", "steps=25",
                         "env.eval_tracks=1", "env.eval_steps=15", "algo.snapshot_episode=1",
                         "checkpoint_every=0", "seed=11", *DEEP],
+    # the fast deep engine (sessions in lockstep), pinned when it was written
+    "pendulum_ctdqn_fast": ["env=pendulum", "algo=ctdqn", "omega=0.2", "steps=60",
+                            "algo.snapshot_episode=1", "seed=8", *DEEP, "sessions=2"],
+    "lunar_dqn_fast": ["env=lunar", "algo=dqn", "steps=80", "algo.snapshot_episode=1",
+                       "seed=10", *DEEP, "sessions=2"],
 }  # fmt: skip
 
 

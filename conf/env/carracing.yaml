@@ -3,6 +3,7 @@
 # 94x94x3 without saying how: our choice, README). Ends: N steps, off the playfield, 95% of tiles.
 _target_: ctrl_bench.scenarios.carracing.CarRacingScenario  # the scenario class (ctrl_bench/scenarios/base.py)
 name: carracing
+engine: gym            # its CNN trains on stable-baselines3 (the fast deep engine batches MLPs only)
 steps: 1000            # N (5.4.4)
 lap_fraction: 0.95     # an episode ends once this fraction of the track's tiles is visited (3.3.3)
 eval_tracks: 30        # control metric: the greedy policy on 30 fixed random tracks (5.4.4)

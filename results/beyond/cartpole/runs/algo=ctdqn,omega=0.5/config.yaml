@@ -46,7 +46,7 @@ sessions: 5
 episodes: 150
 steps: 500
 seed: 0
-engine: fast
+engine: gym
 jobs: 1
 session: null
 checkpoint_every: 0

@@ -40,7 +40,7 @@ sessions: 5
 episodes: 300
 steps: 200
 seed: 0
-engine: fast
+engine: gym
 jobs: 1
 session: null
 checkpoint_every: 0

@@ -48,7 +48,7 @@ sessions: 2
 episodes: 500
 steps: 1000
 seed: 0
-engine: fast
+engine: gym
 jobs: null
 session: 1
 checkpoint_every: 5

@@ -42,7 +42,7 @@ sessions: 3
 episodes: 100
 steps: 400
 seed: 0
-engine: fast
+engine: gym
 jobs: null
 session: null
 fresh: false

@@ -42,7 +42,7 @@ sessions: 3
 episodes: 1000
 steps: 1000
 seed: 0
-engine: fast
+engine: gym
 jobs: null
 session: 0
 fresh: false

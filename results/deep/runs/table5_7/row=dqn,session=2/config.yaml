@@ -43,7 +43,7 @@ sessions: 3
 episodes: 1000
 steps: 1000
 seed: 0
-engine: fast
+engine: gym
 jobs: null
 session: 2
 checkpoint_every: 0

@@ -1,0 +1,107 @@
+"""Benchmark: network-updates a second of the two deep engines on the lunar lander, one core.
+
+    python bench/bench_deep_engine.py [--repeats 3] [--episodes 4] [--steps 250]
+
+The reference (``engine=gym``: stable-baselines3's DQN, CT-DQN's class) trains one session;
+the fast engine (``engine=fast``: :mod:`ctrl_bench.agents.lockstep`) trains S sessions together
+(S = 3, a run of Tables 5.7-5.8, and S = 12, a table's four rows of three). The fast engine
+flushes denormal floats to zero while it trains (Adam's second moments decay into them, where
+the CPU is several times slower); the reference runs as its records were made, without, and
+once more with the flush, to show what that alone buys it. Both are CT-DQN
+at omega = 0.05 with Appendix A.1's lander settings (8-128-128-4, a minibatch of 64 at every
+step), E episodes of at most N steps; one network-update is one env step with its gradient
+step, so the rate is the sessions' env steps over the wall time, env and evaluation included.
+Side by side in one process, alternating, medians over the repeats; then the bound the fast
+engine sits under: the GEMM FLOPs of one update at this machine's measured batched-GEMM rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import torch
+
+CONF = Path(__file__).resolve().parent.parent / "conf"
+
+
+def spec_for(engine: str, sessions: int, episodes: int, steps: int):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from ctrl_bench.config import build_spec
+
+    overrides = ["env=lunar", "algo=ctdqn", "omega=0.05", f"sessions={sessions}",
+                 f"episodes={episodes}", f"steps={steps}", f"engine={engine}", "seed=0"]  # fmt: skip
+    with initialize_config_dir(version_base=None, config_dir=str(CONF)):
+        cfg = OmegaConf.to_container(compose("config", overrides=overrides), resolve=True)
+    return build_spec(cfg)
+
+
+def rate(engine: str, sessions: int, episodes: int, steps: int) -> float:
+    """Network-updates a second: env steps of all sessions (one gradient step each) / wall."""
+    from ctrl_bench.records import LENGTH
+    from ctrl_bench.runner import run_group, run_session, session_seeds
+
+    spec = spec_for(engine.split("-")[0], sessions, episodes, steps)
+    seeds = session_seeds(spec.seed, sessions)
+    t0 = time.perf_counter()
+    if engine.startswith("gym"):
+        torch.set_flush_denormal(engine == "gym-flushed")
+        raws = [run_session(spec, 0, seeds[0])]
+        torch.set_flush_denormal(False)
+    else:
+        raws = run_group(spec, list(enumerate(seeds)))
+    wall = time.perf_counter() - t0
+    return sum(float(r["out"][:, LENGTH].sum()) for r in raws) / wall
+
+
+def flop_bound(sizes: list[int], batch: int, sessions: int, repeats: int = 200) -> tuple:
+    """(FLOPs of one network-update, the measured batched-GEMM rate, updates/s at that rate)."""
+    pairs = list(zip(sizes[:-1], sizes[1:], strict=True))
+    fwd = sum(batch * i * o for i, o in pairs)  # multiply-adds of one forward pass
+    d_in = sum(batch * i * o for i, o in pairs[1:])  # the backward's input gradients
+    flops = 2 * (2 * fwd + fwd + d_in)  # online and target forwards, weight grads, input grads
+    mats = [(torch.randn(sessions, batch, i), torch.randn(sessions, i, o)) for i, o in pairs]
+    for x, w in mats:
+        torch.bmm(x, w)
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        for x, w in mats:
+            torch.bmm(x, w)
+    gemm = 2 * fwd * sessions * repeats / (time.perf_counter() - t0)
+    return flops, gemm, gemm / flops
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--episodes", type=int, default=4)
+    ap.add_argument("--steps", type=int, default=250)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    kinds = [("gym", 1), ("gym-flushed", 1), ("fast", 3), ("fast", 12)]
+    rates: dict = {k: [] for k in kinds}
+    for _ in range(args.repeats):
+        for engine, s in kinds:
+            rates[(engine, s)].append(rate(engine, s, args.episodes, args.steps))
+    med = {k: statistics.median(v) for k, v in rates.items()}
+    ref = med[("gym", 1)]
+    print(f"lunar lander, CT-DQN omega 0.05, E = {args.episodes} x N <= {args.steps}, one "
+          f"thread, medians of {args.repeats}")  # fmt: skip
+    print(f"{'engine':<34}{'updates/s':>12}{'x reference':>13}")
+    for (engine, s), v in med.items():
+        name = {"gym": "gym (stable-baselines3), 1 session",
+                "gym-flushed": "gym, denormals flushed (as fast)"}.get(engine, f"fast, S = {s}")  # fmt: skip
+        print(f"{name:<34}{v:>12.0f}{v / ref:>13.2f}")
+    sizes = [8, 128, 128, 4]
+    flops, gemm, bound = flop_bound(sizes, 64, 12)
+    print(f"bound: {flops / 1e6:.2f} MFLOP per update (GEMMs of 8-128-128-4, batch 64) at the "
+          f"measured {gemm / 1e9:.0f} GFLOP/s batched GEMM = {bound:.0f} updates/s; the fast "
+          f"engine at S = 12 reaches {med[('fast', 12)] / bound:.0%} of it")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,472 @@
+"""The fast deep engine: the sessions of a DQN / CT-DQN run trained together, in lockstep.
+
+Every session keeps its own env, replay buffer, random generator, tutor coin (eq. 5.10),
+epsilon-greedy draw, episode boundaries and target copy; only the arithmetic is shared. The
+sessions' Q-networks (MLPs) are stacked along a leading session axis, so one
+``torch.baddbmm`` per layer runs the minibatch forward and backward of all of them at once, and
+one elementwise Adam step updates them all. Per session that is the update stable-baselines3's
+``DQN.train`` performs (Appendix A.1: a minibatch at every step, Huber loss, gradient-norm
+clipping at 10, Adam), with the target network copied at each of the session's episode ends.
+
+Who acts, per session and step, follows :class:`ctrl_bench.agents.ctdqn.CTDQN`: random actions
+before ``learning_starts``; then with probability omega the tutor, else epsilon-greedy on the
+online network. Greedy actions are read from numpy views of the same weights (no torch call
+per env step). Sessions are independent: session s's records depend on its own seed only, not
+on which sessions share its stack (tested), so a run resumed from per-session checkpoints
+gives the records of an uninterrupted one.
+
+``engine=gym`` is the stable-baselines3 class itself, the reference (``run_deep_session``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ctrl_bench import records
+from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
+
+MAX_GRAD_NORM = 10.0  # stable-baselines3 DQN's default max_grad_norm
+ADAM_BETAS, ADAM_EPS = (0.9, 0.999), 1e-8  # torch.optim.Adam's defaults, as SB3's DQN uses
+TRAINER = "ctrl_bench.agents.lockstep"  # what run.json names as this engine's trainer
+
+
+# --- stacked networks ----------------------------------------------------------------------
+
+
+def init_params(sizes: list[int], seeds: list[int]) -> list[torch.Tensor]:
+    """Stacked MLP parameters ``[W_1, b_1, W_2, b_2, ...]``, W of shape (S, in, out) and b
+    (S, 1, out), each session's drawn as ``torch.nn.Linear`` draws its own (weight, then bias,
+    uniform within 1/sqrt(fan_in)) from a generator seeded by the session's seed."""
+    per_session = []
+    for seed in seeds:
+        g = torch.Generator().manual_seed(int(seed))
+        mine = []
+        for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True):
+            bound = 1.0 / math.sqrt(n_in)
+            w = torch.empty(n_out, n_in).uniform_(-bound, bound, generator=g)
+            b = torch.empty(n_out).uniform_(-bound, bound, generator=g)
+            mine += [w.t().contiguous(), b[None, :]]
+        per_session.append(mine)
+    return [torch.stack(ts).contiguous() for ts in zip(*per_session, strict=True)]
+
+
+def from_linear(layers: list) -> list[torch.Tensor]:
+    """One stacked session from ``torch.nn.Linear`` layers (e.g. stable-baselines3's q_net)."""
+    out = []
+    for lin in layers:
+        out += [lin.weight.detach().t().contiguous()[None], lin.bias.detach()[None, None, :]]
+    return [t.clone() for t in out]
+
+
+def q_values(params, x):
+    """(S, B, in) -> (S, B, actions), torch or numpy: ReLU between the layers."""
+    mm = np.matmul if isinstance(x, np.ndarray) else torch.matmul
+    h = x
+    last = len(params) // 2 - 1
+    for i in range(last + 1):
+        h = mm(h, params[2 * i]) + params[2 * i + 1]
+        if i < last:
+            h = np.maximum(h, 0.0) if isinstance(h, np.ndarray) else torch.relu(h)
+    return h
+
+
+class StackedAdam:
+    """torch.optim.Adam over stacked parameters: torch's fused CPU kernel on each session's
+    slices, with a step count per session, so that a session that does not train at a step
+    (before its ``learning_starts``) keeps its weights, moments and bias correction."""
+
+    def __init__(self, params: list[torch.Tensor], lr: float):
+        self.params, self.lr = params, float(lr)
+        self.m = [torch.zeros_like(p) for p in params]
+        self.v = [torch.zeros_like(p) for p in params]
+        self.grads = [torch.zeros_like(p) for p in params]  # td_update writes into these
+        S = params[0].shape[0]
+        self.steps = [torch.tensor(0.0) for _ in range(S)]
+        self._rows = [
+            ([p[s] for p in params], [m[s] for m in self.m], [v[s] for v in self.v],
+             [g[s] for g in self.grads], [self.steps[s]] * len(params))
+            for s in range(S)
+        ]  # fmt: skip
+        self._all = self._lists(range(S))
+
+    def _lists(self, rows) -> tuple[list, ...]:
+        out: tuple[list, ...] = ([], [], [], [], [])
+        for s in rows:
+            for acc, part in zip(out, self._rows[s], strict=True):
+                acc += part
+        return out
+
+    @torch.no_grad()
+    def step(self, grads: list[torch.Tensor], mask: np.ndarray | None = None) -> None:
+        """Adam on ``grads`` (which must be :attr:`grads`, where :func:`td_gradients` wrote),
+        for the sessions in ``mask`` (all when None)."""
+        if grads is not self.grads:
+            for mine, g in zip(self.grads, grads, strict=True):
+                mine.copy_(g)
+        if mask is None or mask.all():
+            rows, lists = range(len(self.steps)), self._all
+        else:
+            rows = np.flatnonzero(mask)
+            lists = self._lists(rows)
+        if len(rows) == 0:
+            return
+        torch._foreach_add_([self.steps[s] for s in rows], 1)  # as Adam does before its kernel
+        p, m, v, g, steps = lists
+        torch._fused_adam_(
+            p, g, m, v, [], steps, lr=self.lr, beta1=ADAM_BETAS[0], beta2=ADAM_BETAS[1],
+            weight_decay=0.0, eps=ADAM_EPS, amsgrad=False, maximize=False,
+        )  # fmt: skip
+
+    def state(self, s: int) -> dict:
+        return {"m": [m[s].clone() for m in self.m], "v": [v[s].clone() for v in self.v],
+                "step": int(self.steps[s])}  # fmt: skip
+
+    @torch.no_grad()
+    def restore(self, s: int, state: dict) -> None:
+        for m, v, ms, vs in zip(self.m, self.v, state["m"], state["v"], strict=True):
+            m[s].copy_(ms)
+            v[s].copy_(vs)
+        self.steps[s].fill_(float(state["step"]))
+
+
+def forward(params, x: torch.Tensor, keep: list | None = None) -> torch.Tensor:
+    """(S, B, in) -> (S, B, actions) by ``torch.baddbmm``; ``keep`` gets each layer's input."""
+    h = x
+    last = len(params) // 2 - 1
+    for i in range(last + 1):
+        if keep is not None:
+            keep.append(h)
+        h = torch.baddbmm(params[2 * i + 1], h, params[2 * i])
+        if i < last:
+            h = torch.relu(h)
+    return h
+
+
+@torch.no_grad()
+def td_gradients(online, target, batch, gamma: float, out: list | None = None):
+    """Every stacked session's DQN gradient on its own minibatch, and its loss: the forward
+    and the backward pass written out (no autograd: the same arithmetic in fewer calls).
+    ``batch``: obs (S, B, d), actions (S, B, 1) int64, rewards (S, B, 1), next_obs, dones
+    (S, B, 1) (1 where the episode terminated, not where the time limit cut it). As
+    ``DQN.train``: target r + (1 - done) gamma max_a Q_target(x', a), Huber loss (mean over
+    the minibatch); gradients clipped to norm 10 per session. ``out``: tensors shaped as
+    ``online`` to write the gradients into. Returns (grads, loss (S,))."""
+    obs, actions, rewards, next_obs, dones = batch
+    n_layers = len(online) // 2
+    next_q = forward(target, next_obs).amax(dim=2, keepdim=True)
+    y = torch.addcmul(rewards, 1 - dones, next_q, value=gamma)
+    hs: list = []  # each layer's input
+    q = forward(online, obs, hs)
+    diff = torch.gather(q, 2, actions).sub_(y)
+    batch_size = diff.shape[1]
+    loss = torch.nn.functional.smooth_l1_loss(diff, torch.zeros_like(diff), reduction="none")
+    loss = loss.mean(dim=(1, 2))
+    dq = torch.zeros_like(q).scatter_(2, actions, diff.clamp_(-1.0, 1.0).div_(batch_size))
+    grads = out if out is not None else [torch.empty_like(p) for p in online]
+    d = dq
+    for i in range(n_layers - 1, -1, -1):
+        torch.bmm(hs[i].transpose(1, 2), d, out=grads[2 * i])
+        torch.sum(d, dim=1, keepdim=True, out=grads[2 * i + 1])
+        if i > 0:  # through the ReLU: the gradient where the layer's output was positive
+            d = torch.ops.aten.threshold_backward(
+                torch.bmm(d, online[2 * i].transpose(1, 2)), hs[i], 0.0
+            )
+    S = obs.shape[0]
+    norms = torch.stack([torch.linalg.vector_norm(g.view(S, -1), dim=1) for g in grads])
+    coef = torch.clamp(MAX_GRAD_NORM / (torch.linalg.vector_norm(norms, dim=0) + 1e-6), max=1.0)
+    for g in grads:
+        g.mul_(coef.view((-1,) + (1,) * (g.dim() - 1)))
+    return grads, loss
+
+
+def td_update(online, target, adam: StackedAdam, batch, gamma: float, mask=None):
+    """One DQN gradient step of every stacked session (:func:`td_gradients` into Adam's
+    gradient buffers, then Adam); the loss per session."""
+    grads, loss = td_gradients(online, target, batch, gamma, adam.grads)
+    adam.step(grads, mask)
+    return loss
+
+
+# --- the sessions --------------------------------------------------------------------------
+
+
+@dataclass
+class _Session:
+    """One session's own state: env, generator, tutor, buffer position and records."""
+
+    index: int
+    env: object
+    eval_env: object
+    eval_seed: int
+    rng: np.random.Generator
+    tutor: Callable | None
+    out: np.ndarray
+    obs: np.ndarray | None = None
+    e: int = 0  # episodes done
+    t: int = 0  # env steps done (SB3's num_timesteps)
+    pos: int = 0
+    full: bool = False
+    ret: float = 0.0
+    length: int = 0
+    counts: np.ndarray | None = None
+    snapshot: dict | None = None
+    done: bool = False
+    save_now: bool = False
+
+
+def run_sessions(
+    spec,
+    items: list[tuple[int, np.random.SeedSequence]],
+    progress=None,
+    fingerprints: dict | None = None,
+) -> Iterator[dict]:
+    """Train the sessions ``items`` ((index, seed sequence), ...) of a DQN / CT-DQN run
+    together; yield each session's raw result (:func:`ctrl_bench.records.raw`) as it finishes.
+
+    Seeds: each sequence gives the model seed (network init and the session's generator) and
+    the evaluation seed, as the reference engine draws them; the session's first reset is
+    seeded by the model seed. Checkpoints (``spec.checkpoint_every``) are per session, at its
+    own episode ends, after the step's update, in the reference engine's file.
+
+    :raises NumericalFault: a session's return or Q-network weight became NaN or infinite
+    """
+    torch.set_num_threads(1)
+    # Adam's second moments decay into denormal floats, where the CPU's arithmetic is several
+    # times slower: flushed to zero while this engine trains, back to torch's default after
+    torch.set_flush_denormal(True)
+    try:
+        yield from _train(spec, items, progress, fingerprints or {})
+    finally:
+        torch.set_flush_denormal(False)
+
+
+def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
+    from ctrl_bench.rundir import RunDirError
+    from ctrl_bench.runner import NumericalFault, _load_checkpoint, _log_resume, _save_checkpoint
+
+    a, sc = spec.agent, spec.scenario
+    S = len(items)
+    eval_steps = sc.evaluation_steps(spec.steps)
+    sessions, model_seeds = [], []
+    for index, seq in items:
+        model_seed, eval_seed = (int(v) for v in seq.generate_state(2) % (2**31))
+        model_seeds.append(model_seed)
+        sessions.append(
+            _Session(
+                index=index,
+                env=sc.make_deep_env(spec.steps),
+                eval_env=sc.make_deep_env(eval_steps),
+                eval_seed=eval_seed,
+                rng=np.random.default_rng(model_seed),
+                tutor=sc.make_tutor(spec.tutor) if spec.tutor is not None else None,
+                out=records.empty(spec.episodes),
+                counts=np.zeros(records.N_OUT - records.SOURCES),
+            )
+        )
+    env0 = sessions[0].env
+    obs_dim = int(np.prod(env0.observation_space.shape))
+    n_actions = int(env0.action_space.n)
+    sizes = [obs_dim, *a.net_arch, n_actions]
+    online = init_params(sizes, model_seeds)
+    target = [p.clone() for p in online]
+    adam = StackedAdam(online, a.learning_rate)
+    online_np = [p.numpy() for p in online]  # shares the weights' memory: Adam works in place
+    cap = max(1, min(a.buffer_size, spec.episodes * spec.steps))
+    buf_obs = np.zeros((S, cap, obs_dim), dtype=np.float32)
+    buf_next = np.zeros((S, cap, obs_dim), dtype=np.float32)
+    buf_act = np.zeros((S, cap, 1), dtype=np.int64)
+    buf_rew = np.zeros((S, cap, 1), dtype=np.float32)
+    buf_done = np.zeros((S, cap, 1), dtype=np.float32)
+    rows = np.arange(S)[:, None]
+
+    def greedy_of(s: int):
+        def act(obs):
+            x = np.asarray(obs, dtype=np.float32).reshape(1, -1)
+            return int(np.argmax(q_values([p[s : s + 1] for p in online_np], x[None])))
+
+        return act
+
+    def path_of(ss: _Session) -> Path | None:
+        if not (spec.checkpoint_every and spec.checkpoint_dir):
+            return None
+        return Path(spec.checkpoint_dir) / f"session_{ss.index:04d}.ckpt"
+
+    def save(si: int, ss: _Session) -> None:
+        n = cap if ss.full else ss.pos
+        training = {
+            "engine": TRAINER,
+            "online": [p[si].clone() for p in online],
+            "target": [p[si].clone() for p in target],
+            "adam": adam.state(si),
+            "buffer": {"obs": buf_obs[si, :n].copy(), "next": buf_next[si, :n].copy(),
+                       "act": buf_act[si, :n].copy(), "rew": buf_rew[si, :n].copy(),
+                       "done": buf_done[si, :n].copy()},  # fmt: skip
+            "counters": {"t": ss.t, "pos": ss.pos, "full": ss.full},
+            "rng": ss.rng.bit_generator.state,
+            "env_rng": ss.env.rng_state,
+        }
+        _save_checkpoint(
+            path_of(ss),
+            {"training": training, "out": ss.out.copy(), "e": ss.e,
+             "snapshot": dict(ss.snapshot or {}), "shape": ss.out.shape,
+             "fingerprint": fingerprints.get(ss.index)},
+        )  # fmt: skip
+
+    @torch.no_grad()
+    def restore(si: int, ss: _Session, state: dict) -> None:
+        tr = state["training"]
+        if tr.get("engine") != TRAINER:
+            raise RunDirError(f"{path_of(ss)}: not a checkpoint of the fast engine; delete it")
+        for p, w in zip(online + target, tr["online"] + tr["target"], strict=True):
+            p[si].copy_(w)
+        adam.restore(si, tr["adam"])
+        b = tr["buffer"]
+        n = len(b["obs"])
+        for arr, key in ((buf_obs, "obs"), (buf_next, "next"), (buf_act, "act"),
+                         (buf_rew, "rew"), (buf_done, "done")):  # fmt: skip
+            arr[si, :n] = b[key]
+        ss.t, ss.pos, ss.full = (tr["counters"][k] for k in ("t", "pos", "full"))
+        ss.rng.bit_generator.state = tr["rng"]
+        ss.out[:] = state["out"]
+        ss.e = int(state["e"])
+        ss.snapshot = dict(state["snapshot"]) or None
+        if tr["env_rng"] is None:
+            raise RunDirError(f"{path_of(ss)}: taken before the first episode ended; delete it")
+        ss.env.restore_rng(tr["env_rng"])
+        ss.obs, _ = ss.env.reset()
+
+    for si, ss in enumerate(sessions):
+        path = path_of(ss)
+        state = _load_checkpoint(path, spec, fingerprints.get(ss.index)) if path else None
+        if state is not None:
+            restore(si, ss, state)
+            _log_resume(path.parent, ss.index, ss.e)
+            if progress is not None:
+                progress(ss.index, ss.e)
+        else:
+            ss.obs, _ = ss.env.reset(seed=model_seeds[si])
+
+    def finish(si: int, ss: _Session) -> dict:
+        ss.done = True
+        if not ss.snapshot:  # fewer episodes than the snapshot episode: the final policy
+            control, traj = sc.evaluate(greedy_of(si), ss.eval_env, eval_steps, ss.eval_seed)
+            ss.snapshot = {"control": control, "traj": traj}
+        return records.raw(ss.index, ss.out, ss.snapshot["traj"], ss.snapshot["control"])
+
+    obs_now = np.zeros((S, obs_dim), dtype=np.float32)
+    for si, ss in enumerate(sessions):
+        obs_now[si] = np.asarray(ss.obs, dtype=np.float32).reshape(-1)
+    eps, omega = float(a.epsilon), float(a.omega)
+    for si, ss in enumerate(sessions):
+        if ss.e >= spec.episodes:  # a checkpoint of a finished session (not written, but safe)
+            yield finish(si, ss)
+    while not all(ss.done for ss in sessions):
+        # 1. who acts, per session (CTDQN._sample_action)
+        actions = np.zeros(S, dtype=np.int64)
+        sources = np.zeros(S, dtype=np.int64)
+        need_greedy = []
+        for si, ss in enumerate(sessions):
+            if ss.done:
+                continue
+            if ss.t < a.learning_starts:
+                actions[si], sources[si] = ss.rng.integers(n_actions), SRC_RANDOM
+            elif omega > 0.0 and ss.rng.random() < omega:
+                actions[si], sources[si] = int(ss.tutor(ss.obs)), SRC_TUTOR
+            elif ss.rng.random() < eps:
+                actions[si], sources[si] = ss.rng.integers(n_actions), SRC_RANDOM
+            else:
+                need_greedy.append(si)
+                sources[si] = SRC_GREEDY
+        if need_greedy:
+            q = q_values(online_np, obs_now[:, None, :])[:, 0, :]
+            for si in need_greedy:
+                actions[si] = int(np.argmax(q[si]))
+        # 2. the envs step; episode ends: target copy, records, NaN check, snapshot
+        stored = []
+        for si, ss in enumerate(sessions):
+            if ss.done:
+                continue
+            obs2, r, terminated, truncated, info = ss.env.step(int(actions[si]))
+            ss.t += 1
+            ss.ret += float(r)
+            ss.length += 1
+            ss.counts[sources[si]] += 1
+            end = terminated or truncated
+            transition = (obs2, float(r), bool(terminated))
+            if end:
+                for pt, po in zip(target, online, strict=True):
+                    pt[si].copy_(po[si])
+                row = ss.out[ss.e]
+                row[records.RETURN], row[records.LENGTH] = ss.ret, ss.length
+                row[records.GOAL] = float(info.get("goal", False))
+                row[records.SOURCES : records.N_OUT] = ss.counts
+                ss.e += 1
+                ss.ret, ss.length = 0.0, 0
+                ss.counts[:] = 0
+                if not np.isfinite(row[records.RETURN]):
+                    raise NumericalFault(
+                        f"session {ss.index}, episode {ss.e}: a NaN or infinite return"
+                    )
+                if not all(np.isfinite(p[si]).all() for p in online_np):
+                    raise NumericalFault(
+                        f"session {ss.index}, episode {ss.e}: a NaN or infinite Q-network "
+                        "weight (the loss diverged); the session stops"
+                    )
+                if ss.e == a.snapshot_episode:
+                    control, traj = sc.evaluate(
+                        greedy_of(si), ss.eval_env, eval_steps, ss.eval_seed
+                    )
+                    ss.snapshot = {"control": control, "traj": traj}
+                if progress is not None:
+                    progress(ss.index, 1)
+                if ss.e >= spec.episodes:  # SB3 stops before storing this last transition
+                    yield finish(si, ss)
+                    continue
+                if path_of(ss) is not None and ss.e % spec.checkpoint_every == 0:
+                    ss.save_now = True
+                obs2, _ = ss.env.reset()
+            # 3. store the transition (the terminal observation, not the reset's)
+            o2 = transition[0]
+            buf_obs[si, ss.pos] = obs_now[si]
+            buf_next[si, ss.pos] = np.asarray(o2, dtype=np.float32).reshape(-1)
+            buf_act[si, ss.pos, 0] = actions[si]
+            buf_rew[si, ss.pos, 0] = transition[1]
+            buf_done[si, ss.pos, 0] = float(transition[2])
+            ss.pos += 1
+            if ss.pos == cap:
+                ss.full, ss.pos = True, 0
+            ss.obs = obs2
+            obs_now[si] = np.asarray(obs2, dtype=np.float32).reshape(-1)
+            stored.append(si)
+        if all(ss.done for ss in sessions):
+            break
+        # 4. one gradient step for every session that stored a transition past learning_starts
+        # (a finished session trains on too, on its own buffer: its results are taken, and the
+        # stack then stays on the fast path with no mask)
+        mask = np.array([ss.done or ss.t > a.learning_starts for ss in sessions])
+        if mask.any():
+            idx = np.zeros((S, a.batch_size), dtype=np.int64)
+            for si, ss in enumerate(sessions):
+                upper = cap if ss.full else max(ss.pos, 1)
+                if mask[si] and not ss.done:
+                    idx[si] = ss.rng.integers(0, upper, size=a.batch_size)
+            batch = (
+                torch.from_numpy(buf_obs[rows, idx]),
+                torch.from_numpy(buf_act[rows, idx]),
+                torch.from_numpy(buf_rew[rows, idx]),
+                torch.from_numpy(buf_next[rows, idx]),
+                torch.from_numpy(buf_done[rows, idx]),
+            )
+            td_update(online, target, adam, batch, a.gamma, mask)
+        for si in stored:
+            ss = sessions[si]
+            if ss.save_now:
+                save(si, ss)
+                ss.save_now = False

@@ -1,0 +1,223 @@
+"""The fast deep engine (ctrl_bench.agents.lockstep): one update against stable-baselines3's,
+who acts, determinism, and sessions that do not depend on their stack."""
+
+import numpy as np
+import pytest
+import torch
+from omegaconf import OmegaConf
+
+from ctrl_bench.agents import lockstep as L
+from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
+from ctrl_bench.records import LENGTH, SOURCES
+
+TINY = ["sessions=3", "episodes=3", "steps=60", "algo.net_arch=[16]", "algo.buffer_size=500",
+        "algo.batch_size=8", "algo.snapshot_episode=2"]  # fmt: skip
+
+
+def _spec(*overrides):
+    from ctrl_bench.cli import _compose
+    from ctrl_bench.config import build_spec
+
+    cfg = _compose(["env=pendulum", "env.reward=gym", "algo=ctdqn", *TINY, *overrides])
+    return build_spec(OmegaConf.to_container(cfg, resolve=True))
+
+
+def _train(spec, indices=None):
+    from ctrl_bench.runner import run_group, session_seeds
+
+    seeds = session_seeds(spec.seed, spec.sessions)
+    indices = range(spec.sessions) if indices is None else indices
+    raws = run_group(spec, [(i, seeds[i]) for i in indices])
+    return {r["session"]: r for r in raws}
+
+
+# --- one update, against stable-baselines3's DQN.train -----------------------------------------
+
+
+def _sb3_model(seed=0):
+    from stable_baselines3.common.logger import configure
+
+    from ctrl_bench.agents.ctdqn import CTDQN
+    from ctrl_bench.scenarios import lunar
+
+    env = lunar.Lunar().make_deep_env(50)
+    model = CTDQN("MlpPolicy", env, learning_starts=0, buffer_size=200, batch_size=16,
+                  learning_rate=1e-3, gamma=0.99, train_freq=1, gradient_steps=1,
+                  target_update_interval=2**62, policy_kwargs={"net_arch": [32, 32]},
+                  device="cpu", seed=seed)  # fmt: skip
+    model.set_logger(configure(None, []))
+    rng = np.random.default_rng(seed)
+    for _ in range(60):  # transitions with terminal and time-limit ends
+        obs = rng.normal(size=(1, 8)).astype(np.float32)
+        done = rng.random() < 0.2
+        info = [{"TimeLimit.truncated": bool(done and rng.random() < 0.5)}]
+        model.replay_buffer.add(obs, rng.normal(size=(1, 8)).astype(np.float32),
+                                np.array([[rng.integers(4)]]), np.array([rng.normal() * 50]),
+                                np.array([done]), info)  # fmt: skip
+    return model
+
+
+def _linears(net):
+    return [m for m in net.modules() if isinstance(m, torch.nn.Linear)]
+
+
+def _as_batch(data, sessions=1):
+    def stack(x):
+        return torch.stack([x.float()] * sessions) if x.dtype != torch.int64 else torch.stack(
+            [x] * sessions
+        )
+
+    return (stack(data.observations), torch.stack([data.actions.long()] * sessions),
+            stack(data.rewards), stack(data.next_observations), stack(data.dones))  # fmt: skip
+
+
+def test_one_update_matches_stable_baselines3_loss_gradients_adam_and_target():
+    model = _sb3_model()
+    online = L.from_linear(_linears(model.q_net))
+    target = L.from_linear(_linears(model.q_net_target))
+    adam = L.StackedAdam(online, 1e-3)
+    for update in range(3):  # Adam's bias correction at steps 1, 2, 3
+        data = model.replay_buffer.sample(16)
+        model.replay_buffer.sample = lambda *a, d=data, **k: d
+        batch = _as_batch(data)
+        # the reference's loss and clipped gradients, by autograd on its own network
+        with torch.no_grad():
+            nq = model.q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)
+            y = data.rewards + (1 - data.dones) * 0.99 * nq
+        q = torch.gather(model.q_net(data.observations), 1, data.actions.long())
+        ref_loss = torch.nn.functional.smooth_l1_loss(q, y)
+        model.q_net.zero_grad()
+        ref_loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.policy.parameters(), 10.0)
+        ref_grads = L.from_linear([_Grad(m) for m in _linears(model.q_net)])
+        model.q_net.zero_grad()
+        grads, loss = L.td_gradients(online, target, batch, 0.99)
+        assert loss[0].item() == pytest.approx(ref_loss.item(), rel=1e-6, abs=1e-6)
+        for mine, ref in zip(grads, ref_grads, strict=True):
+            np.testing.assert_allclose(mine.numpy(), ref.numpy(), rtol=0, atol=1e-6)
+        adam.step([g.clone() for g in grads])
+        model.train(gradient_steps=1, batch_size=16)  # DQN.train on the same minibatch
+        assert model.logger.name_to_value["train/loss"] == pytest.approx(loss[0].item(), 1e-6)
+        for mine, ref in zip(online, L.from_linear(_linears(model.q_net)), strict=True):
+            np.testing.assert_allclose(mine.numpy(), ref.numpy(), rtol=0, atol=1e-6)
+        if update == 1:  # the episode-end copy of the reference (EpisodeTargetUpdate)
+            from stable_baselines3.common.utils import polyak_update
+
+            polyak_update(model.q_net.parameters(), model.q_net_target.parameters(), 1.0)
+            for pt, po in zip(target, online, strict=True):
+                pt[0].copy_(po[0])
+            for mine, ref in zip(target, L.from_linear(_linears(model.q_net_target)), strict=True):
+                np.testing.assert_array_equal(mine.numpy(), ref.numpy())
+
+
+class _Grad:
+    """A Linear's gradient in a Linear's clothes, for :func:`L.from_linear`."""
+
+    def __init__(self, m):
+        self.weight, self.bias = m.weight.grad, m.bias.grad
+
+
+def test_stacked_sessions_update_as_each_would_alone():
+    model = _sb3_model()
+    one = L.from_linear(_linears(model.q_net))
+    other = L.init_params([8, 32, 32, 4], [7])
+    two = [torch.cat([a, b]) for a, b in zip(one, other, strict=True)]
+    data = model.replay_buffer.sample(16)
+    solo_adam, pair_adam = L.StackedAdam(one, 1e-3), L.StackedAdam(two, 1e-3)
+    L.td_update(one, [p.clone() for p in one], solo_adam, _as_batch(data), 0.99)
+    L.td_update(two, [p.clone() for p in two], pair_adam, _as_batch(data, 2), 0.99)
+    for a, b in zip(one, two, strict=True):
+        np.testing.assert_allclose(a[0].numpy(), b[0].numpy(), rtol=1e-6, atol=1e-7)
+
+
+def test_a_masked_session_keeps_its_weights_moments_and_step():
+    params = L.init_params([4, 8, 2], [1, 2])
+    before = [p.clone() for p in params]
+    adam = L.StackedAdam(params, 1e-2)
+    grads = [torch.ones_like(p) for p in params]
+    adam.step(grads, np.array([True, False]))
+    assert [int(s) for s in adam.steps] == [1, 0]
+    for p, b, m in zip(params, before, adam.m, strict=True):
+        assert not torch.equal(p[0], b[0])
+        assert torch.equal(p[1], b[1]) and not m[1].any()
+
+
+# --- who acts ----------------------------------------------------------------------------------
+
+
+def test_tutor_share_is_omega_within_binomial_bounds_and_zero_at_omega_zero():
+    spec = _spec("omega=0.5", "episodes=10", "sessions=2")
+    out = np.concatenate([r["out"] for r in _train(spec).values()])
+    n, n_tutor = out[:, LENGTH].sum(), out[:, SOURCES + SRC_TUTOR].sum()
+    assert n == 2 * 10 * 60
+    assert abs(n_tutor / n - 0.5) < 4 * np.sqrt(0.25 / n)
+    # the rest: epsilon-greedy, epsilon = 0.02 of the non-tutor steps
+    n_random = out[:, SOURCES + SRC_RANDOM].sum()
+    assert abs(n_random / (n - n_tutor) - 0.02) < 4 * np.sqrt(0.02 * 0.98 / (n - n_tutor))
+    assert n == out[:, SOURCES + np.array([SRC_TUTOR, SRC_RANDOM, SRC_GREEDY])].sum()
+
+    spec = _spec("algo=dqn", "episodes=4")
+    out = np.concatenate([r["out"] for r in _train(spec).values()])
+    assert out[:, SOURCES + SRC_TUTOR].sum() == 0
+
+
+def test_omega_zero_never_calls_the_tutor(monkeypatch):
+    from ctrl_bench.scenarios import pendulum
+
+    def boom(self, obs):
+        raise AssertionError("the tutor was called with omega = 0")
+
+    monkeypatch.setattr(pendulum.PolePlacementTutor, "__call__", boom)
+    _train(_spec("omega=0.0", "episodes=2"))
+
+
+def test_the_tutor_never_acts_in_the_greedy_evaluation(monkeypatch):
+    from ctrl_bench.scenarios import pendulum
+
+    calls = {"n": 0}
+    real = pendulum.PolePlacementTutor.__call__
+
+    def counting(self, obs):
+        calls["n"] += 1
+        return real(self, obs)
+
+    monkeypatch.setattr(pendulum.PolePlacementTutor, "__call__", counting)
+    spec = _spec("omega=1.0", "episodes=2", "sessions=1", "algo.snapshot_episode=5")
+    raw = _train(spec)[0]
+    # omega = 1: the tutor chose every training action, and none of the evaluation rollout's
+    assert calls["n"] == raw["out"][:, SOURCES + SRC_TUTOR].sum() == 2 * 60
+
+
+# --- determinism and independence --------------------------------------------------------------
+
+
+def test_same_seed_same_records_and_another_seed_other_records():
+    a, b = _train(_spec()), _train(_spec())
+    for s in a:
+        np.testing.assert_array_equal(a[s]["out"], b[s]["out"])
+        np.testing.assert_array_equal(a[s]["control"], b[s]["control"])
+    c = _train(_spec("seed=1"))
+    assert not np.array_equal(a[0]["out"], c[0]["out"])
+
+
+def test_a_session_records_the_same_alone_as_in_its_stack():
+    spec = _spec()
+    together = _train(spec)
+    alone = _train(spec, indices=[1])
+    np.testing.assert_array_equal(alone[1]["out"], together[1]["out"])
+    np.testing.assert_array_equal(alone[1]["traj"], together[1]["traj"])
+
+
+def test_a_nan_weight_stops_the_session_with_a_numerical_fault(monkeypatch):
+    from ctrl_bench.checks import NumericalFault
+
+    original = L.td_gradients
+
+    def poisoned(online, target, batch, gamma, out=None):
+        grads, loss = original(online, target, batch, gamma, out)
+        grads[0].fill_(float("nan"))
+        return grads, loss
+
+    monkeypatch.setattr(L, "td_gradients", poisoned)
+    with pytest.raises(NumericalFault, match="session 0, episode 1: a NaN or infinite Q-net"):
+        _train(_spec("sessions=1", "episodes=2"))
