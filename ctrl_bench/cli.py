@@ -311,6 +311,16 @@ def _hydra_task(cfg) -> None:
 
         runner.die_with_parent(os.getppid())  # a job of a local sweep ends with the sweep
     command = ["ctrl-bench", "run", *hc.overrides.task]
+    if hc.launcher._target_.endswith("LockstepLauncher"):  # trained with the sweep's others
+        from hydra_plugins import ctrl_bench_lockstep as launcher
+
+        if spec.jobs is None:
+            spec = dataclasses.replace(spec, jobs=1)
+        launcher.PENDING.append(
+            {"spec": spec, "run_dir": run_dir, "config": plain, "command": command,
+             "fresh": plain["fresh"]}
+        )  # fmt: skip
+        return
     try:
         summary = runner.run(
             spec, run_dir, plain, command=command, fresh=plain["fresh"], quiet=parallel
@@ -324,6 +334,25 @@ def _hydra_task(cfg) -> None:
         print(f"ctrl-bench: error: {run_dir}: {e}", file=sys.stderr)
         sys.exit(EXIT_FAULT)
     print(_summary_line(run_dir, summary), flush=True)
+
+
+def run_set_aside(jobs: list[dict], workers: int | None) -> None:
+    """The jobs a :class:`hydra_plugins.ctrl_bench_lockstep.LockstepLauncher` set aside, trained together;
+    one summary line per job, the errors and exit codes of a single run."""
+    from ctrl_bench import runner
+
+    try:
+        summaries = runner.run_many(jobs, workers)
+    except runner.RunDirError as e:
+        fail(str(e))
+    except runner.Interrupted as e:
+        print(f"ctrl-bench: {e}", file=sys.stderr, flush=True)
+        sys.exit(EXIT_INTERRUPTED)
+    except runner.NumericalFault as e:
+        print(f"ctrl-bench: error: {e}", file=sys.stderr)
+        sys.exit(EXIT_FAULT)
+    for job, summary in zip(jobs, summaries, strict=True):
+        print(_summary_line(job["run_dir"], summary), flush=True)
 
 
 def _summary_line(run_dir: Path, summary: dict) -> str:

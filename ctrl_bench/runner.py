@@ -903,7 +903,154 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+@dataclass
+class _Job:
+    """One run folder between :func:`_begin` and :func:`_finish`."""
+
+    spec: RunSpec
+    run_dir: Path
+    config: dict
+    command: list
+    wanted: list
+    prints: dict
+    raws: dict
+    todo: dict
+    started: _dt.datetime
+    t0: float
+    commit: str | None
+    history: list
+
+
+def _keep(job: _Job, raw: dict, progress: Progress) -> None:
+    """Save a finished session in its run folder (and drop its checkpoint)."""
+    with _signals_held():  # a stop lands after the save, not half-way through it
+        save_session(job.run_dir, raw, job.prints[raw["session"]])
+        _session_path(job.run_dir, raw["session"]).with_suffix(".ckpt").unlink(missing_ok=True)
+    job.raws[raw["session"]] = raw
+    progress.session_done()
+
+
+def run_many(jobs: list[dict], workers: int | None = None, quiet: bool = False) -> list[dict]:
+    """Several runs at once, their fast-engine deep sessions stacked together (the rows of a
+    table: :class:`hydra_plugins.ctrl_bench_lockstep.LockstepLauncher`); returns each run's summary.
+
+    ``jobs``: dicts of :func:`run`'s arguments (spec, run_dir, config, command, fresh). Every
+    folder is locked and checked before any training; the sessions left in all of them are
+    grouped by :func:`ctrl_bench.agents.lockstep.stack_key`, each group dealt round-robin into
+    ``workers`` stacks (one process each), and each run's files are written as :func:`run`
+    writes them. A job the fast deep engine does not train runs on its own, after the others.
+    """
+    import contextlib
+
+    from ctrl_bench.agents.lockstep import stack_key
+
+    workers = min(workers or usable_cores(), usable_cores())
+    stacked = [j for j in jobs if lockstep(j["spec"])]
+    alone = [j for j in jobs if not lockstep(j["spec"])]
+    summaries: dict = {}
+    with contextlib.ExitStack() as held:
+        for j in stacked:
+            held.enter_context(rundir.RunLock(Path(j["run_dir"]), j["command"]))
+        held.enter_context(_sigterm_as_interrupt())
+        begun = []
+        for j in stacked:
+            job = _begin(j["spec"], Path(j["run_dir"]), j["config"], j["command"], j["fresh"])
+            if job.spec.checkpoint_every:
+                job.spec = replace(job.spec, checkpoint_dir=str(job.run_dir / SESSIONS_DIR))
+            begun.append(job)
+        total = sum(len(job.todo) for job in begun)
+        episodes = begun[0].spec.episodes if begun else 0
+        progress = Progress(total, episodes, label="lockstep", quiet=quiet)
+        groups: dict = {}
+        for k, job in enumerate(begun):
+            for i, seq in job.todo.items():
+                entry = (k, job.spec, i, seq, job.prints[i])
+                groups.setdefault(stack_key(job.spec), []).append(entry)
+        try:
+            for entries in groups.values():
+                for k, raw in _iter_stacks(entries, workers, progress):
+                    _keep(begun[k], raw, progress)
+        except KeyboardInterrupt:
+            for job in begun:
+                _set_status(job.run_dir, "interrupted")
+            raise Interrupted("interrupted: finished sessions are saved; rerun to resume") from None
+        except Exception:
+            for job in begun:
+                _set_status(job.run_dir, "failed")
+            raise
+        finally:
+            progress.close()
+        for j, job in zip(stacked, begun, strict=True):
+            summaries[id(j)] = _finish(job)
+    for j in alone:
+        summaries[id(j)] = run(j["spec"], j["run_dir"], j["config"], j["command"], j["fresh"],
+                               quiet)  # fmt: skip
+    return [summaries[id(j)] for j in jobs]
+
+
+def _iter_stacks(entries: list, workers: int, progress: Progress):
+    """(tag, raw) of ``entries`` (:func:`ctrl_bench.agents.lockstep.run_stack`), in
+    ``workers`` stacks: in this process when one, else one worker process each, each handing
+    back its sessions when its stack is done."""
+    from ctrl_bench.agents.lockstep import run_stack
+
+    n = min(workers, len(entries))
+    if n <= 1:
+        yield from run_stack(entries, progress.episodes)
+        return
+    stacks = [entries[g::n] for g in range(n)]
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    pool = ProcessPoolExecutor(
+        n, mp_context=ctx, initializer=_init_worker, initargs=(q, os.getpid())
+    )
+    pending: set = set()
+    try:
+        with _signals_held():
+            for s in stacks:
+                pending.add(pool.submit(_run_stack_list, s, _QueueProgress()))
+        while pending:
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            _drain(q, progress)
+            for f in done:
+                if f.exception() is not None:
+                    raise f.exception()
+                yield from f.result()
+        _drain(q, progress)
+    except BaseException:  # noqa: B036 - Ctrl-C, SIGTERM, GeneratorExit: stop the workers
+        _kill(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        q.close()
+        q.join_thread()
+
+
+def _run_stack_list(entries: list, progress) -> list:
+    from ctrl_bench.agents.lockstep import run_stack
+
+    return list(run_stack(entries, progress))
+
+
 def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
+    job = _begin(spec, run_dir, config, command, fresh)
+    progress = Progress(len(job.todo), job.spec.episodes, label=run_dir.name, quiet=quiet)
+    rescued: list = []
+    try:
+        for raw in _iter_sessions(job.spec, job.todo, progress, job.prints, rescued):
+            _keep(job, raw, progress)
+    except BaseException:
+        for raw in rescued:  # finished in a worker as the run was stopped: saved all the same
+            _keep(job, raw, progress)
+        raise
+    finally:
+        progress.close()
+    return _finish(job)
+
+
+def _begin(spec, run_dir, config, command, fresh) -> _Job:
+    """A locked run folder made ready: its config checked, its finished sessions loaded, its
+    ``run.json`` saying who runs it now; the sessions left to train in ``todo``."""
     import yaml
 
     prepare_run_dir(run_dir, config, fresh)
@@ -937,25 +1084,20 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
 
     if spec.checkpoint_every:
         spec = replace(spec, checkpoint_dir=str(run_dir / SESSIONS_DIR))
-    progress = Progress(len(todo), spec.episodes, label=run_dir.name, quiet=quiet)
+    return _Job(spec, run_dir, config, command, wanted, prints, raws, todo, started, t0, commit,
+                history)  # fmt: skip
 
-    def keep(raw):
-        with _signals_held():  # a stop lands after the save, not half-way through it
-            save_session(run_dir, raw, prints[raw["session"]])
-            _session_path(run_dir, raw["session"]).with_suffix(".ckpt").unlink(missing_ok=True)
-        raws[raw["session"]] = raw
-        progress.session_done()
 
-    rescued: list = []
-    try:
-        for raw in _iter_sessions(spec, todo, progress, prints, rescued):
-            keep(raw)
-    except BaseException:
-        for raw in rescued:  # finished in a worker as the run was stopped: saved all the same
-            keep(raw)
-        raise
-    finally:
-        progress.close()
+def _finish(job: _Job) -> dict:
+    """The run folder's records and ``run.json``, from every session of the run."""
+    spec, run_dir, raws, wanted, todo = job.spec, job.run_dir, job.raws, job.wanted, job.todo
+    command, commit, started, t0, history = (
+        job.command,
+        job.commit,
+        job.started,
+        job.t0,
+        job.history,
+    )
     ordered = [session_records(spec, raws[i]) for i in wanted]
 
     per_session = []

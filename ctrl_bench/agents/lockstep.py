@@ -27,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from ctrl_bench import records
 from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
@@ -199,9 +198,13 @@ def td_update(online, target, adam: StackedAdam, batch, gamma: float, mask=None)
 
 @dataclass
 class _Session:
-    """One session's own state: env, generator, tutor, buffer position and records."""
+    """One session's own state: its run's spec, env, generator, tutor, buffer position and
+    records; ``tag`` says which run it belongs to (:func:`run_stack`)."""
 
+    spec: object
+    tag: object
     index: int
+    fingerprint: str | None
     env: object
     eval_env: object
     eval_seed: int
@@ -221,6 +224,16 @@ class _Session:
     save_now: bool = False
 
 
+def stack_key(spec) -> tuple:
+    """What sessions must share to train in one stack: the scenario, the network and its
+    update, and the episode budget. omega, the tutor, epsilon and the run folder may differ
+    (the rows of one table)."""
+    a = spec.agent
+    return (repr(spec.scenario), a.policy, tuple(a.net_arch), a.learning_rate, a.gamma,
+            a.buffer_size, a.batch_size, a.learning_starts, a.snapshot_episode, spec.episodes,
+            spec.steps)  # fmt: skip
+
+
 def run_sessions(
     spec,
     items: list[tuple[int, np.random.SeedSequence]],
@@ -237,35 +250,52 @@ def run_sessions(
 
     :raises NumericalFault: a session's return or Q-network weight became NaN or infinite
     """
+    fingerprints = fingerprints or {}
+    entries = [(None, spec, i, seq, fingerprints.get(i)) for i, seq in items]
+    for _tag, raw in run_stack(entries, progress):
+        yield raw
+
+
+def run_stack(entries: list[tuple], progress=None) -> Iterator[tuple]:
+    """Sessions of one or several runs in one stack: ``entries`` are (tag, spec, index, seed
+    sequence, fingerprint), their specs of one :func:`stack_key`; yields (tag, raw) as each
+    session finishes. ``progress`` is called with (index, episodes)."""
+    keys = {stack_key(e[1]) for e in entries}
+    if len(keys) != 1:
+        raise ValueError("sessions of one stack must share scenario, network and budget")
     torch.set_num_threads(1)
     # Adam's second moments decay into denormal floats, where the CPU's arithmetic is several
     # times slower: flushed to zero while this engine trains, back to torch's default after
     torch.set_flush_denormal(True)
     try:
-        yield from _train(spec, items, progress, fingerprints or {})
+        yield from _train(entries, progress)
     finally:
         torch.set_flush_denormal(False)
 
 
-def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
+def _train(entries, progress) -> Iterator[tuple]:
     from ctrl_bench.rundir import RunDirError
     from ctrl_bench.runner import NumericalFault, _load_checkpoint, _log_resume, _save_checkpoint
 
+    spec = entries[0][1]  # the shared settings (stack_key); per-session ones from ss.spec
     a, sc = spec.agent, spec.scenario
-    S = len(items)
+    S = len(entries)
     eval_steps = sc.evaluation_steps(spec.steps)
     sessions, model_seeds = [], []
-    for index, seq in items:
+    for tag, sspec, index, seq, fingerprint in entries:
         model_seed, eval_seed = (int(v) for v in seq.generate_state(2) % (2**31))
         model_seeds.append(model_seed)
         sessions.append(
             _Session(
+                spec=sspec,
+                tag=tag,
                 index=index,
+                fingerprint=fingerprint,
                 env=sc.make_deep_env(spec.steps),
                 eval_env=sc.make_deep_env(eval_steps),
                 eval_seed=eval_seed,
                 rng=np.random.default_rng(model_seed),
-                tutor=sc.make_tutor(spec.tutor) if spec.tutor is not None else None,
+                tutor=sc.make_tutor(sspec.tutor) if sspec.tutor is not None else None,
                 out=records.empty(spec.episodes),
                 counts=np.zeros(records.N_OUT - records.SOURCES),
             )
@@ -285,6 +315,8 @@ def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
     buf_rew = np.zeros((S, cap, 1), dtype=np.float32)
     buf_done = np.zeros((S, cap, 1), dtype=np.float32)
     rows = np.arange(S)[:, None]
+    omegas = [float(ss.spec.agent.omega) for ss in sessions]
+    epsilons = [float(ss.spec.agent.epsilon) for ss in sessions]
 
     def greedy_of(s: int):
         def act(obs):
@@ -294,9 +326,9 @@ def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
         return act
 
     def path_of(ss: _Session) -> Path | None:
-        if not (spec.checkpoint_every and spec.checkpoint_dir):
+        if not (ss.spec.checkpoint_every and ss.spec.checkpoint_dir):
             return None
-        return Path(spec.checkpoint_dir) / f"session_{ss.index:04d}.ckpt"
+        return Path(ss.spec.checkpoint_dir) / f"session_{ss.index:04d}.ckpt"
 
     def save(si: int, ss: _Session) -> None:
         n = cap if ss.full else ss.pos
@@ -305,9 +337,13 @@ def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
             "online": [p[si].clone() for p in online],
             "target": [p[si].clone() for p in target],
             "adam": adam.state(si),
-            "buffer": {"obs": buf_obs[si, :n].copy(), "next": buf_next[si, :n].copy(),
-                       "act": buf_act[si, :n].copy(), "rew": buf_rew[si, :n].copy(),
-                       "done": buf_done[si, :n].copy()},  # fmt: skip
+            "buffer": {
+                "obs": buf_obs[si, :n].copy(),
+                "next": buf_next[si, :n].copy(),
+                "act": buf_act[si, :n].copy(),
+                "rew": buf_rew[si, :n].copy(),
+                "done": buf_done[si, :n].copy(),
+            },  # fmt: skip
             "counters": {"t": ss.t, "pos": ss.pos, "full": ss.full},
             "rng": ss.rng.bit_generator.state,
             "env_rng": ss.env.rng_state,
@@ -316,7 +352,7 @@ def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
             path_of(ss),
             {"training": training, "out": ss.out.copy(), "e": ss.e,
              "snapshot": dict(ss.snapshot or {}), "shape": ss.out.shape,
-             "fingerprint": fingerprints.get(ss.index)},
+             "fingerprint": ss.fingerprint},
         )  # fmt: skip
 
     @torch.no_grad()
@@ -344,7 +380,7 @@ def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
 
     for si, ss in enumerate(sessions):
         path = path_of(ss)
-        state = _load_checkpoint(path, spec, fingerprints.get(ss.index)) if path else None
+        state = _load_checkpoint(path, ss.spec, ss.fingerprint) if path else None
         if state is not None:
             restore(si, ss, state)
             _log_resume(path.parent, ss.index, ss.e)
@@ -358,12 +394,12 @@ def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
         if not ss.snapshot:  # fewer episodes than the snapshot episode: the final policy
             control, traj = sc.evaluate(greedy_of(si), ss.eval_env, eval_steps, ss.eval_seed)
             ss.snapshot = {"control": control, "traj": traj}
-        return records.raw(ss.index, ss.out, ss.snapshot["traj"], ss.snapshot["control"])
+        raw = records.raw(ss.index, ss.out, ss.snapshot["traj"], ss.snapshot["control"])
+        return ss.tag, raw
 
     obs_now = np.zeros((S, obs_dim), dtype=np.float32)
     for si, ss in enumerate(sessions):
         obs_now[si] = np.asarray(ss.obs, dtype=np.float32).reshape(-1)
-    eps, omega = float(a.epsilon), float(a.omega)
     for si, ss in enumerate(sessions):
         if ss.e >= spec.episodes:  # a checkpoint of a finished session (not written, but safe)
             yield finish(si, ss)
@@ -377,9 +413,9 @@ def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
                 continue
             if ss.t < a.learning_starts:
                 actions[si], sources[si] = ss.rng.integers(n_actions), SRC_RANDOM
-            elif omega > 0.0 and ss.rng.random() < omega:
+            elif omegas[si] > 0.0 and ss.rng.random() < omegas[si]:
                 actions[si], sources[si] = int(ss.tutor(ss.obs)), SRC_TUTOR
-            elif ss.rng.random() < eps:
+            elif ss.rng.random() < epsilons[si]:
                 actions[si], sources[si] = ss.rng.integers(n_actions), SRC_RANDOM
             else:
                 need_greedy.append(si)
@@ -429,7 +465,7 @@ def _train(spec, items, progress, fingerprints: dict) -> Iterator[dict]:
                 if ss.e >= spec.episodes:  # SB3 stops before storing this last transition
                     yield finish(si, ss)
                     continue
-                if path_of(ss) is not None and ss.e % spec.checkpoint_every == 0:
+                if path_of(ss) is not None and ss.e % ss.spec.checkpoint_every == 0:
                     ss.save_now = True
                 obs2, _ = ss.env.reset()
             # 3. store the transition (the terminal observation, not the reset's)
