@@ -337,8 +337,8 @@ def _hydra_task(cfg) -> None:
 
 
 def run_set_aside(jobs: list[dict], workers: int | None) -> None:
-    """The jobs a :class:`hydra_plugins.ctrl_bench_lockstep.LockstepLauncher` set aside, trained together;
-    one summary line per job, the errors and exit codes of a single run."""
+    """The jobs the lockstep launcher (``hydra_plugins.ctrl_bench_lockstep``) set aside,
+    trained together; one summary line per job, the errors and exit codes of a single run."""
     from ctrl_bench import runner
 
     try:

@@ -184,7 +184,7 @@ def run_group(spec: RunSpec, items: list, progress=None, fingerprints=None) -> l
     engine; their raw results in the order they finished."""
     from ctrl_bench.agents.lockstep import run_sessions
 
-    return list(run_sessions(spec, items, progress, fingerprints))
+    return list(run_sessions(spec, items, progress, fingerprints, STORE))
 
 
 def greedy(model):
@@ -410,6 +410,25 @@ def _load_checkpoint(path: Path, spec: RunSpec, fingerprint: str | None = None) 
         _warn(f"{path} does not fit this run's shape: the session starts over")
         return None
     return state
+
+
+class _Store:
+    """The fast deep engine's access to the runner's session checkpoints and resume log."""
+
+    @staticmethod
+    def load(path, spec, fingerprint):
+        return _load_checkpoint(path, spec, fingerprint)
+
+    @staticmethod
+    def save(path, state):
+        _save_checkpoint(path, state)
+
+    @staticmethod
+    def resumed(folder, session, episode):
+        _log_resume(folder, session, episode)
+
+
+STORE = _Store()
 
 
 def session_progress(root: Path, block: int = 25) -> list[dict]:
@@ -775,7 +794,7 @@ def _iter_groups(spec, todo: dict, progress, fingerprints: dict, jobs: int, resc
 
     items = list(todo.items())
     if jobs <= 1:
-        yield from run_sessions(spec, items, progress.episodes, fingerprints)
+        yield from run_sessions(spec, items, progress.episodes, fingerprints, STORE)
         return
     groups = [items[g::jobs] for g in range(jobs)]
     ctx = mp.get_context("spawn")
@@ -996,7 +1015,7 @@ def _iter_stacks(entries: list, workers: int, progress: Progress):
 
     n = min(workers, len(entries))
     if n <= 1:
-        yield from run_stack(entries, progress.episodes)
+        yield from run_stack(entries, progress.episodes, STORE)
         return
     stacks = [entries[g::n] for g in range(n)]
     ctx = mp.get_context("spawn")
@@ -1029,7 +1048,7 @@ def _iter_stacks(entries: list, workers: int, progress: Progress):
 def _run_stack_list(entries: list, progress) -> list:
     from ctrl_bench.agents.lockstep import run_stack
 
-    return list(run_stack(entries, progress))
+    return list(run_stack(entries, progress, STORE))
 
 
 def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:

@@ -8,8 +8,8 @@ cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 RAW=${RAW:-runs/beyond}
 for study in cartpole mountaincar; do
-  $BIN/ctrl-bench run experiment=beyond_$study out=$RAW/$study
-  $BIN/ctrl-bench run experiment=beyond_$study algo=ctdqn omega=0.5 out=$RAW/$study  # a heavier tutor
+  $BIN/ctrl-bench run experiment=beyond_$study engine=gym out=$RAW/$study
+  $BIN/ctrl-bench run experiment=beyond_$study algo=ctdqn omega=0.5 engine=gym out=$RAW/$study  # a heavier tutor
   $BIN/python results/pack_runs.py "$RAW/$study" results/beyond/$study/runs > /dev/null
 done
 bash results/build_beyond.sh

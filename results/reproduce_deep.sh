@@ -6,9 +6,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 RAW=${RAW:-runs/deep}
-$BIN/ctrl-bench run experiment=table5_5 out=$RAW/table5_5
+$BIN/ctrl-bench run experiment=table5_5 engine=gym out=$RAW/table5_5  # the reference engine
 for s in 0 1 2; do  # session-major: every row gets its session 0 first
-  $BIN/ctrl-bench run experiment=table5_7 session=$s out=$RAW/table5_7
+  $BIN/ctrl-bench run experiment=table5_7 session=$s engine=gym out=$RAW/table5_7
 done
 $BIN/python results/pack_runs.py "$RAW" results/deep/runs > /dev/null
 bash results/build_deep.sh

@@ -265,25 +265,37 @@ def test_the_runner_and_progress_refuse_a_checkpoint_carrying_code(cli, tmp_path
     assert not marker.exists()
 
 
-def test_a_checkpoint_of_another_seed_is_refused_naming_it(cli, tmp_path, monkeypatch):
+@pytest.mark.parametrize("engine", ["gym", "fast"])
+def test_a_checkpoint_of_another_seed_is_refused_naming_it(cli, tmp_path, monkeypatch, engine):
+    from ctrl_bench import runner
     from ctrl_bench.agents import ctdqn
 
     deep = ["env=pendulum", "algo=ctdqn", "sessions=1", "episodes=4", "steps=30", "jobs=1",
             "algo.net_arch=[8]", "algo.buffer_size=500", "algo.batch_size=8",
-            "checkpoint_every=2"]  # fmt: skip
+            "checkpoint_every=2", f"engine={engine}"]  # fmt: skip
 
     class Stop(Exception):
         pass
 
-    class StopAfterThree(ctdqn.EpisodeRecorder):
+    class StopAfterThree(ctdqn.EpisodeRecorder):  # the reference engine's episode end
         def _on_step(self):
             going = super()._on_step()
             if self.e == 3:
                 raise Stop
             return going
 
+    seen = []
+    real = runner.Progress.episodes
+
+    def stop_after_three(self, session, n):  # the fast engine's episode end
+        real(self, session, n)
+        seen.append(n)
+        if sum(seen) == 3:
+            raise Stop
+
     with monkeypatch.context() as m:  # seed 1 stops after its episode-2 checkpoint
         m.setattr(ctdqn, "EpisodeRecorder", StopAfterThree)
+        m.setattr(runner.Progress, "episodes", stop_after_three)
         m.setenv("HYDRA_FULL_ERROR", "1")
         with pytest.raises(Stop):
             cli_mod.main(["run", *deep, "seed=1", f"out={tmp_path}/b"])

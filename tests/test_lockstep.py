@@ -63,8 +63,10 @@ def _linears(net):
 
 def _as_batch(data, sessions=1):
     def stack(x):
-        return torch.stack([x.float()] * sessions) if x.dtype != torch.int64 else torch.stack(
-            [x] * sessions
+        return (
+            torch.stack([x.float()] * sessions)
+            if x.dtype != torch.int64
+            else torch.stack([x] * sessions)
         )
 
     return (stack(data.observations), torch.stack([data.actions.long()] * sessions),

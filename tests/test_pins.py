@@ -2,8 +2,9 @@
 (the Scenario interface) cannot change what a run records without a test saying so.
 
 The pins under ``tests/pins/`` were written by the code of commit 866f50d (before the
-hardening of the runner; the ``_fast`` ones by the fast deep engine's first commit) and are compared to 7 significant digits, the precision a rounding
-difference between two kinds of CPU leaves alone on runs this short. To write them anew after
+hardening of the runner; the ``_fast`` ones by the fast deep engine's first commit) and are
+compared to 7 significant digits, the precision a rounding difference between two kinds of CPU
+leaves alone on runs this short. To write them anew after
 a change that is meant to change records: ``python tests/test_pins.py``.
 """
 

@@ -239,6 +239,7 @@ def run_sessions(
     items: list[tuple[int, np.random.SeedSequence]],
     progress=None,
     fingerprints: dict | None = None,
+    store=None,
 ) -> Iterator[dict]:
     """Train the sessions ``items`` ((index, seed sequence), ...) of a DQN / CT-DQN run
     together; yield each session's raw result (:func:`ctrl_bench.records.raw`) as it finishes.
@@ -246,20 +247,23 @@ def run_sessions(
     Seeds: each sequence gives the model seed (network init and the session's generator) and
     the evaluation seed, as the reference engine draws them; the session's first reset is
     seeded by the model seed. Checkpoints (``spec.checkpoint_every``) are per session, at its
-    own episode ends, after the step's update, in the reference engine's file.
+    own episode ends, after the step's update, in the reference engine's file, through
+    ``store`` (the runner's: ``load(path, spec, fingerprint)``, ``save(path, state)``,
+    ``resumed(folder, session, episode)``).
 
     :raises NumericalFault: a session's return or Q-network weight became NaN or infinite
     """
     fingerprints = fingerprints or {}
     entries = [(None, spec, i, seq, fingerprints.get(i)) for i, seq in items]
-    for _tag, raw in run_stack(entries, progress):
+    for _tag, raw in run_stack(entries, progress, store):
         yield raw
 
 
-def run_stack(entries: list[tuple], progress=None) -> Iterator[tuple]:
+def run_stack(entries: list[tuple], progress=None, store=None) -> Iterator[tuple]:
     """Sessions of one or several runs in one stack: ``entries`` are (tag, spec, index, seed
     sequence, fingerprint), their specs of one :func:`stack_key`; yields (tag, raw) as each
-    session finishes. ``progress`` is called with (index, episodes)."""
+    session finishes. ``progress`` is called with (index, episodes); ``store`` as for
+    :func:`run_sessions`."""
     keys = {stack_key(e[1]) for e in entries}
     if len(keys) != 1:
         raise ValueError("sessions of one stack must share scenario, network and budget")
@@ -268,14 +272,14 @@ def run_stack(entries: list[tuple], progress=None) -> Iterator[tuple]:
     # times slower: flushed to zero while this engine trains, back to torch's default after
     torch.set_flush_denormal(True)
     try:
-        yield from _train(entries, progress)
+        yield from _train(entries, progress, store)
     finally:
         torch.set_flush_denormal(False)
 
 
-def _train(entries, progress) -> Iterator[tuple]:
+def _train(entries, progress, store) -> Iterator[tuple]:
+    from ctrl_bench.checks import NumericalFault
     from ctrl_bench.rundir import RunDirError
-    from ctrl_bench.runner import NumericalFault, _load_checkpoint, _log_resume, _save_checkpoint
 
     spec = entries[0][1]  # the shared settings (stack_key); per-session ones from ss.spec
     a, sc = spec.agent, spec.scenario
@@ -328,6 +332,8 @@ def _train(entries, progress) -> Iterator[tuple]:
     def path_of(ss: _Session) -> Path | None:
         if not (ss.spec.checkpoint_every and ss.spec.checkpoint_dir):
             return None
+        if store is None:
+            raise ValueError("checkpoint_every needs the runner's checkpoint store")
         return Path(ss.spec.checkpoint_dir) / f"session_{ss.index:04d}.ckpt"
 
     def save(si: int, ss: _Session) -> None:
@@ -348,7 +354,7 @@ def _train(entries, progress) -> Iterator[tuple]:
             "rng": ss.rng.bit_generator.state,
             "env_rng": ss.env.rng_state,
         }
-        _save_checkpoint(
+        store.save(
             path_of(ss),
             {"training": training, "out": ss.out.copy(), "e": ss.e,
              "snapshot": dict(ss.snapshot or {}), "shape": ss.out.shape,
@@ -380,10 +386,10 @@ def _train(entries, progress) -> Iterator[tuple]:
 
     for si, ss in enumerate(sessions):
         path = path_of(ss)
-        state = _load_checkpoint(path, ss.spec, ss.fingerprint) if path else None
+        state = store.load(path, ss.spec, ss.fingerprint) if path else None
         if state is not None:
             restore(si, ss, state)
-            _log_resume(path.parent, ss.index, ss.e)
+            store.resumed(path.parent, ss.index, ss.e)
             if progress is not None:
                 progress(ss.index, ss.e)
         else:
