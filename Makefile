@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint bench bench-compare reproduce reproduce-deep reproduce-car reproduce-beyond reproduce-epidemic reproduce-calibration tables demo clean
+.PHONY: install test lint bench bench-compare reproduce reproduce-deep reproduce-deep-fast reproduce-engine-check reproduce-car reproduce-beyond reproduce-epidemic reproduce-calibration tables demo clean
 
 install: $(STAMP)
 
@@ -25,6 +25,7 @@ lint: install
 bench: install
 	$(BIN)/python bench/bench_engines.py
 	$(BIN)/python bench/bench_ctdqn.py
+	$(BIN)/python bench/bench_deep_engine.py
 	$(BIN)/python bench/bench_carracing.py
 	$(BIN)/python bench/bench_epidemic.py
 
@@ -51,9 +52,18 @@ tables: install
 	$(BIN)/python results/statistics_coverage.py --output results/statistics/coverage.md
 	$(BIN)/python results/statistics_power.py --output results/statistics/power.md
 
-# Tables 5.5-5.8 (DQN / CT-DQN): minutes for the pendulum, hours of CPU for the lander.
+# Tables 5.5-5.8 (DQN / CT-DQN) on the reference engine (stable-baselines3): minutes for the
+# pendulum, hours of CPU for the lander.
 reproduce-deep: install
 	bash results/reproduce_deep.sh
+
+# Tables 5.5-5.8 at the thesis's scale on the fast deep engine (under half an hour on 2 cores).
+reproduce-deep-fast: install
+	bash results/reproduce_deep_fast.sh
+
+# The fast deep engine against the reference: the deep pendulum, S = 10, E = 100, on both.
+reproduce-engine-check: install
+	bash results/reproduce_engine_check.sh
 
 # Chapter 6: Table 6.2 at 10,000 samples for every reading of the thesis's gaps (minutes).
 reproduce-epidemic: install
