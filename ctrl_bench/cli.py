@@ -301,9 +301,9 @@ def _hydra_task(cfg) -> None:
         fail(str(e))
     # Under a launcher that runs jobs in parallel (joblib, submitit, Ray), each job is one
     # process: its sessions run one after another unless jobs= says otherwise, and quietly.
-    parallel = str(hc.mode) == "RunMode.MULTIRUN" and not hc.launcher._target_.endswith(
-        "BasicLauncher"
-    )
+    multirun = str(hc.mode) == "RunMode.MULTIRUN"
+    set_aside = multirun and hc.launcher._target_.endswith("LockstepLauncher")
+    parallel = multirun and not hc.launcher._target_.endswith(("BasicLauncher", "LockstepLauncher"))
     if parallel and spec.jobs is None:
         spec = dataclasses.replace(spec, jobs=1)
     if parallel and hc.launcher._target_.endswith("JoblibLauncher"):
@@ -311,11 +311,9 @@ def _hydra_task(cfg) -> None:
 
         runner.die_with_parent(os.getppid())  # a job of a local sweep ends with the sweep
     command = ["ctrl-bench", "run", *hc.overrides.task]
-    if hc.launcher._target_.endswith("LockstepLauncher"):  # trained with the sweep's others
+    if set_aside and runner.lockstep(spec):  # trained with the sweep's others, by the launcher
         from hydra_plugins import ctrl_bench_lockstep as launcher
 
-        if spec.jobs is None:
-            spec = dataclasses.replace(spec, jobs=1)
         launcher.PENDING.append(
             {"spec": spec, "run_dir": run_dir, "config": plain, "command": command,
              "fresh": plain["fresh"]}

@@ -722,7 +722,9 @@ class _signals_held:
         signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
 
 
-def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress, fingerprints=None, rescued=None):
+def _iter_sessions(
+    spec: RunSpec, todo: dict, progress: Progress, fingerprints=None, rescued=None, run_dir=None
+):
     """Yield raw session results as they finish, in parallel processes when jobs > 1.
 
     Sessions are submitted as workers free up (at most ``jobs`` in flight), so the parent's
@@ -735,11 +737,22 @@ def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress, fingerprints=N
     :param fingerprints: session index -> its fingerprint (for its checkpoints)
     :param rescued: a list that receives, when the loop is stopped, the finished sessions it
         had not yielded yet
+    :param run_dir: the run's folder, where the fast deep engine's workers save each session
+        as it finishes (they hand their results back only when their whole stack is done)
     """
     fingerprints = fingerprints or {}
+    if not todo:
+        return
     jobs = min(spec.jobs or usable_cores(), len(todo))
-    if lockstep(spec):  # the fast deep engine: the sessions in ``jobs`` groups, one a process
-        yield from _iter_groups(spec, todo, progress, fingerprints, jobs, rescued)
+    if lockstep(spec):  # the fast deep engine: the sessions in ``jobs`` stacks, one a process
+        entries = [(run_dir, spec, i, seq, fingerprints.get(i)) for i, seq in todo.items()]
+        tagged: list = []
+        try:
+            for _tag, raw in _iter_stacks(entries, jobs, progress, tagged):
+                yield raw
+        finally:
+            if rescued is not None:
+                rescued += [raw for _tag, raw in tagged]
         return
     if jobs <= 1:
         for i, s in todo.items():
@@ -778,56 +791,6 @@ def _iter_sessions(spec: RunSpec, todo: dict, progress: Progress, fingerprints=N
         if rescued is not None:
             left = unsaved | {f for f in pending if f.done() and not f.cancelled()}
             rescued += [f.result() for f in left if f.exception() is None]
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
-        q.close()
-        q.join_thread()
-
-
-def _iter_groups(spec, todo: dict, progress, fingerprints: dict, jobs: int, rescued):
-    """The fast deep engine's sessions, dealt round-robin into ``jobs`` groups. One group runs
-    in this process and yields each session as it finishes; several run one per worker, each
-    handing back its sessions when the whole group is done (their checkpoints, when on, keep
-    the work of a group that is stopped)."""
-    from ctrl_bench.agents.lockstep import run_sessions
-
-    items = list(todo.items())
-    if jobs <= 1:
-        yield from run_sessions(spec, items, progress.episodes, fingerprints, STORE)
-        return
-    groups = [items[g::jobs] for g in range(jobs)]
-    ctx = mp.get_context("spawn")
-    q = ctx.Queue()
-    pool = ProcessPoolExecutor(
-        jobs, mp_context=ctx, initializer=_init_worker, initargs=(q, os.getpid())
-    )
-    pending: set = set()
-    unsaved: list = []
-    try:
-        with _signals_held():
-            for g in groups:
-                prints = {i: fingerprints.get(i) for i, _ in g}
-                pending.add(pool.submit(run_group, spec, g, _QueueProgress(), prints))
-        while pending:
-            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-            _drain(q, progress)
-            for f in done:
-                if f.exception() is None:
-                    unsaved += f.result()
-            while unsaved:
-                yield unsaved.pop(0)
-            failed = [f for f in done if f.exception() is not None]
-            if failed:
-                raise failed[0].exception()
-        _drain(q, progress)
-    except BaseException:  # noqa: B036 - Ctrl-C, SIGTERM, GeneratorExit: stop the workers
-        _kill(pool)
-        if rescued is not None:
-            rescued += unsaved
-            for f in pending:
-                if f.done() and not f.cancelled() and f.exception() is None:
-                    rescued += f.result()
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -951,13 +914,16 @@ def _keep(job: _Job, raw: dict, progress: Progress) -> None:
 
 def run_many(jobs: list[dict], workers: int | None = None, quiet: bool = False) -> list[dict]:
     """Several runs at once, their fast-engine deep sessions stacked together (the rows of a
-    table: :class:`hydra_plugins.ctrl_bench_lockstep.LockstepLauncher`); returns each run's summary.
+    table, under ``hydra/launcher=lockstep``); returns each run's summary.
 
     ``jobs``: dicts of :func:`run`'s arguments (spec, run_dir, config, command, fresh). Every
     folder is locked and checked before any training; the sessions left in all of them are
     grouped by :func:`ctrl_bench.agents.lockstep.stack_key`, each group dealt round-robin into
-    ``workers`` stacks (one process each), and each run's files are written as :func:`run`
-    writes them. A job the fast deep engine does not train runs on its own, after the others.
+    ``workers`` stacks (one process each), and a run whose sessions are all done gets the
+    files :func:`run` writes. When a session's numbers turn NaN, the others go on; the runs
+    they complete are written, the faulted one is marked failed and the fault, naming its run
+    folder, is raised. Jobs the fast deep engine does not train run one after another
+    afterwards, each as :func:`run` runs it.
     """
     import contextlib
 
@@ -971,49 +937,86 @@ def run_many(jobs: list[dict], workers: int | None = None, quiet: bool = False) 
         for j in stacked:
             held.enter_context(rundir.RunLock(Path(j["run_dir"]), j["command"]))
         held.enter_context(_sigterm_as_interrupt())
-        begun = []
-        for j in stacked:
-            job = _begin(j["spec"], Path(j["run_dir"]), j["config"], j["command"], j["fresh"])
-            if job.spec.checkpoint_every:
-                job.spec = replace(job.spec, checkpoint_dir=str(job.run_dir / SESSIONS_DIR))
-            begun.append(job)
-        total = sum(len(job.todo) for job in begun)
-        episodes = begun[0].spec.episodes if begun else 0
-        progress = Progress(total, episodes, label="lockstep", quiet=quiet)
-        groups: dict = {}
-        for k, job in enumerate(begun):
-            for i, seq in job.todo.items():
-                entry = (k, job.spec, i, seq, job.prints[i])
-                groups.setdefault(stack_key(job.spec), []).append(entry)
+        begun: dict = {}  # run folder (the sessions' tag) -> its _Job
+        finished: set = set()  # run folders whose files are written
+
+        def mark(status: str) -> None:
+            for tag, job in begun.items():
+                if tag not in finished:
+                    _set_status(job.run_dir, status)
+
         try:
-            for entries in groups.values():
-                for k, raw in _iter_stacks(entries, workers, progress):
-                    _keep(begun[k], raw, progress)
+            for j in stacked:
+                job = _begin(j["spec"], Path(j["run_dir"]), j["config"], j["command"], j["fresh"])
+                if job.spec.checkpoint_every:
+                    job.spec = replace(job.spec, checkpoint_dir=str(job.run_dir / SESSIONS_DIR))
+                begun[str(job.run_dir)] = job
+            total = sum(len(job.todo) for job in begun.values())
+            episodes = max((job.spec.episodes for job in begun.values()), default=0)
+            progress = Progress(total, episodes, label="lockstep", quiet=quiet)
+            groups: dict = {}
+            for tag, job in begun.items():
+                for i, seq in job.todo.items():
+                    entry = (tag, job.spec, i, seq, job.prints[i])
+                    groups.setdefault(stack_key(job.spec), []).append(entry)
+            fault = None
+            rescued: list = []
+            try:
+                for entries in groups.values():
+                    try:
+                        for tag, raw in _iter_stacks(entries, workers, progress, rescued):
+                            _keep(begun[tag], raw, progress)
+                    except NumericalFault as e:  # the other sessions of its stacks are kept
+                        fault = fault or e
+            except BaseException:
+                for tag, raw in rescued:
+                    _keep(begun[tag], raw, progress)
+                raise
+            finally:
+                progress.close()
+            for j in stacked:
+                tag = str(Path(j["run_dir"]))
+                job = begun[tag]
+                if len(job.raws) == len(job.wanted):
+                    summaries[id(j)] = _finish(job)
+                    finished.add(tag)
+                else:
+                    _set_status(job.run_dir, "failed")
+            if fault is not None:
+                where = getattr(fault, "tag", None)
+                raise NumericalFault(f"{where}: {fault}" if where else str(fault))
+        except io.WriteError as e:
+            mark("failed")
+            raise RunDirError(str(e)) from None
         except KeyboardInterrupt:
-            for job in begun:
-                _set_status(job.run_dir, "interrupted")
-            raise Interrupted("interrupted: finished sessions are saved; rerun to resume") from None
+            mark("interrupted")
+            raise Interrupted(
+                "interrupted: finished sessions are saved; rerun the same command to resume"
+            ) from None
+        except NumericalFault:
+            raise  # the runs it left unfinished are marked failed above
         except Exception:
-            for job in begun:
-                _set_status(job.run_dir, "failed")
+            mark("failed")
             raise
-        finally:
-            progress.close()
-        for j, job in zip(stacked, begun, strict=True):
-            summaries[id(j)] = _finish(job)
     for j in alone:
         summaries[id(j)] = run(j["spec"], j["run_dir"], j["config"], j["command"], j["fresh"],
                                quiet)  # fmt: skip
     return [summaries[id(j)] for j in jobs]
 
 
-def _iter_stacks(entries: list, workers: int, progress: Progress):
-    """(tag, raw) of ``entries`` (:func:`ctrl_bench.agents.lockstep.run_stack`), in
-    ``workers`` stacks: in this process when one, else one worker process each, each handing
-    back its sessions when its stack is done."""
+def _iter_stacks(entries: list, workers: int, progress: Progress, rescued: list | None = None):
+    """(tag, raw) of the fast deep engine's ``entries`` (tag, spec, index, seed, fingerprint;
+    the tag is the session's run folder), in ``workers`` stacks: in this process when one,
+    else one worker process each. A worker saves each session in its run folder as it
+    finishes and hands its results back when its stack is done; a NaN fault of one session is
+    raised once the sessions of every stack that finished are yielded. If the loop is
+    stopped, the results that had come back meanwhile go to ``rescued``.
+    """
     from ctrl_bench.agents.lockstep import run_stack
 
     n = min(workers, len(entries))
+    if n == 0:
+        return
     if n <= 1:
         yield from run_stack(entries, progress.episodes, STORE)
         return
@@ -1024,6 +1027,8 @@ def _iter_stacks(entries: list, workers: int, progress: Progress):
         n, mp_context=ctx, initializer=_init_worker, initargs=(q, os.getpid())
     )
     pending: set = set()
+    back: list = []  # results handed back, not yet yielded
+    fault = None
     try:
         with _signals_held():
             for s in stacks:
@@ -1031,24 +1036,52 @@ def _iter_stacks(entries: list, workers: int, progress: Progress):
         while pending:
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
             _drain(q, progress)
+            failed = [f for f in done if f.exception() is not None]
             for f in done:
-                if f.exception() is not None:
-                    raise f.exception()
-                yield from f.result()
+                if f.exception() is None:
+                    results, f_fault = f.result()
+                    back += results
+                    fault = fault or f_fault
+            while back:
+                yield back.pop(0)
+            if failed:
+                raise failed[0].exception()
         _drain(q, progress)
     except BaseException:  # noqa: B036 - Ctrl-C, SIGTERM, GeneratorExit: stop the workers
         _kill(pool)
+        if rescued is not None:
+            rescued += back
+            for f in pending:
+                if f.done() and not f.cancelled() and f.exception() is None:
+                    rescued += f.result()[0]
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
         q.close()
         q.join_thread()
+    if fault is not None:
+        tag, message = fault
+        err = NumericalFault(message)
+        err.tag = tag
+        raise err
 
 
-def _run_stack_list(entries: list, progress) -> list:
+def _run_stack_list(entries: list, progress) -> tuple[list, tuple | None]:
+    """A worker's stack: its (tag, raw) results, each session saved in its run folder as it
+    finishes, and the (tag, message) of a NaN fault (exceptions lose their attributes on the
+    way back)."""
     from ctrl_bench.agents.lockstep import run_stack
 
-    return list(run_stack(entries, progress, STORE))
+    prints = {(e[0], e[2]): e[4] for e in entries}
+    out = []
+    try:
+        for tag, raw in run_stack(entries, progress, STORE):
+            if tag is not None:
+                save_session(Path(tag), raw, prints[(tag, raw["session"])])
+            out.append((tag, raw))
+    except NumericalFault as e:
+        return out, (getattr(e, "tag", None), str(e))
+    return out, None
 
 
 def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
@@ -1056,7 +1089,9 @@ def _run_locked(spec, run_dir, config, command, fresh, quiet) -> dict:
     progress = Progress(len(job.todo), job.spec.episodes, label=run_dir.name, quiet=quiet)
     rescued: list = []
     try:
-        for raw in _iter_sessions(job.spec, job.todo, progress, job.prints, rescued):
+        for raw in _iter_sessions(
+            job.spec, job.todo, progress, job.prints, rescued, run_dir=str(job.run_dir)
+        ):
             _keep(job, raw, progress)
     except BaseException:
         for raw in rescued:  # finished in a worker as the run was stopped: saved all the same
@@ -1074,6 +1109,7 @@ def _begin(spec, run_dir, config, command, fresh) -> _Job:
 
     prepare_run_dir(run_dir, config, fresh)
     rundir.check_sessions_dir(run_dir)
+    _check_trainer(run_dir, spec)
     cores = usable_cores()
     if spec.jobs is not None and spec.jobs > cores:
         _warn(
@@ -1095,6 +1131,7 @@ def _begin(spec, run_dir, config, command, fresh) -> _Job:
     invocation = {
         "status": "running",
         "command": command,
+        "trainer": trainer(spec),
         "git_commit": commit,
         "started": started.isoformat(timespec="seconds"),
         "pid": os.getpid(),
@@ -1166,12 +1203,46 @@ def _finish(job: _Job) -> dict:
     return summary
 
 
+SB3_TRAINER = "ctrl_bench.agents.ctdqn.CTDQN (stable-baselines3 DQN)"
+
+
+def _check_trainer(run_dir: Path, spec: RunSpec) -> None:
+    """Refuse to go on with a deep run's saved sessions on another engine than trained them.
+
+    A run.json without ``trainer`` predates the fast deep engine: its deep sessions were
+    trained by stable-baselines3, whatever its ``engine`` says (``fast`` then meant that)."""
+    import json
+
+    if not isinstance(spec.agent, DeepAgent):
+        return
+    sessions = run_dir / SESSIONS_DIR
+    if not sessions.is_dir() or not any(
+        p.suffix in (".npz", ".ckpt") or p.name.endswith(".ckpt.xz") for p in sessions.iterdir()
+    ):
+        return
+    try:
+        rec = json.loads((run_dir / "run.json").read_text())
+    except (OSError, ValueError):
+        return
+    found = rec.get("trainer") or next(
+        (h.get("trainer") for h in rec.get("history", []) if h.get("trainer")), SB3_TRAINER
+    )
+    now = trainer(spec)
+    if found != now:
+        other = "gym" if found == SB3_TRAINER else "fast"
+        raise RunDirError(
+            f"{run_dir}: its saved sessions were trained by {found}, this run trains with "
+            f"{now}: rerun it with engine={other} (setting engine: {other} in its config.yaml "
+            "if it says otherwise), or choose another out= or fresh=true"
+        )
+
+
 def trainer(spec: RunSpec) -> str:
     """What trained the sessions, for run.json: the engine's module or class."""
     if lockstep(spec):
         return "ctrl_bench.agents.lockstep (fast deep engine, sessions in lockstep)"
     if isinstance(spec.agent, DeepAgent):
-        return "ctrl_bench.agents.ctdqn.CTDQN (stable-baselines3 DQN)"
+        return SB3_TRAINER
     return f"{spec.engine} engine"
 
 
@@ -1179,6 +1250,7 @@ HISTORY_KEYS = (
     "status",
     "stopped",
     "command",
+    "trainer",
     "git_commit",
     "started",
     "finished",

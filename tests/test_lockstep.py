@@ -223,3 +223,72 @@ def test_a_nan_weight_stops_the_session_with_a_numerical_fault(monkeypatch):
     monkeypatch.setattr(L, "td_gradients", poisoned)
     with pytest.raises(NumericalFault, match="session 0, episode 1: a NaN or infinite Q-net"):
         _train(_spec("sessions=1", "episodes=2"))
+
+
+# --- the rows of a table in one stack (hydra/launcher=lockstep) --------------------------------
+
+
+def test_rows_trained_together_record_as_each_row_alone(tmp_path):
+    from ctrl_bench import cli
+
+    small = ["episodes=2", "steps=40", "algo.buffer_size=300", "algo.batch_size=8",
+             "algo.net_arch=[16]"]  # fmt: skip
+    together, alone = tmp_path / "together", tmp_path / "alone"
+    cli.main(["run", "experiment=table5_5", "hydra/launcher=lockstep", *small, f"out={together}"])
+
+    def row_dirs(root):
+        return {p.name.rsplit(",", 1)[-1]: p for p in root.iterdir() if p.is_dir()}
+
+    rows = row_dirs(together)
+    assert sorted(rows) == ["row=ctdqn_0.01", "row=ctdqn_0.05", "row=ctdqn_0.1", "row=dqn"]
+    cli.main(["run", "experiment=table5_5", "row=ctdqn_0.1", *small, "jobs=1", f"out={alone}"])
+    single = row_dirs(alone)["row=ctdqn_0.1"]
+    for f in ("episodes.csv", "control.csv", "greedy.csv"):
+        assert (rows["row=ctdqn_0.1"] / f).read_bytes() == (single / f).read_bytes(), f
+    import json
+
+    run = json.loads((rows["row=dqn"] / "run.json").read_text())
+    assert run["status"] == "finished" and run["trainer"].startswith("ctrl_bench.agents.lockstep")
+
+
+SMALL_RUN = ["env=pendulum", "env.reward=gym", "algo=ctdqn", "sessions=2", "episodes=2",
+             "steps=30", "algo.net_arch=[8]", "algo.buffer_size=200", "algo.batch_size=8"]  # fmt: skip
+
+
+def test_a_finished_fast_run_reruns_as_a_no_op(tmp_path):
+    import json
+
+    from ctrl_bench import cli
+
+    cli.main(["run", *SMALL_RUN, f"out={tmp_path}"])
+    before = (tmp_path / "episodes.csv").read_bytes()
+    cli.main(["run", *SMALL_RUN, f"out={tmp_path}"])
+    run = json.loads((tmp_path / "run.json").read_text())
+    assert run["status"] == "finished" and run["sessions_resumed"] == [0, 1]
+    assert (tmp_path / "episodes.csv").read_bytes() == before
+
+
+def test_the_lockstep_launcher_without_a_sweep_runs_the_run(tmp_path):
+    from ctrl_bench import cli
+
+    cli.main(["run", *SMALL_RUN, "hydra/launcher=lockstep", f"out={tmp_path}"])
+    assert (tmp_path / "episodes.csv").exists()
+
+
+def test_sessions_of_one_engine_are_not_continued_by_the_other(tmp_path, capsys):
+    import json
+
+    from ctrl_bench import cli
+
+    cli.main(["run", *SMALL_RUN, "engine=gym", f"out={tmp_path}"])
+    (tmp_path / "sessions" / "session_0001.npz").unlink()  # part-way again
+    rec = json.loads((tmp_path / "run.json").read_text())
+    del rec["trainer"]  # as a run.json from before the fast engine existed ...
+    (tmp_path / "run.json").write_text(json.dumps(rec))
+    cfg = (tmp_path / "config.yaml").read_text()
+    (tmp_path / "config.yaml").write_text(cfg.replace("engine: gym", "engine: fast"))
+    with pytest.raises(SystemExit) as e:  # ... whose engine: fast meant stable-baselines3
+        cli.main(["run", *SMALL_RUN, "engine=fast", f"out={tmp_path}"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "trained by ctrl_bench.agents.ctdqn.CTDQN" in err and "engine=gym" in err

@@ -138,8 +138,10 @@ def test_mpql_run_records_its_design_and_exploration(cli, tmp_path):
         ["env=lunar", "algo=ctdqn", "omega=0.05", "steps=150", "algo.snapshot_episode=2"],
     ],
 )
-def test_deep_runs_are_reproducible(cli, tmp_path, args):
-    common = ["run", *args, "sessions=1", "episodes=3", "seed=2", "algo.batch_size=16"]
+@pytest.mark.parametrize("engine", ["gym", "fast"])
+def test_deep_runs_are_reproducible(cli, tmp_path, args, engine):
+    common = ["run", *args, "sessions=1", "episodes=3", "seed=2", "algo.batch_size=16",
+              f"engine={engine}"]  # fmt: skip
     cli(*common, f"out={tmp_path}/a", check=True)
     cli(*common, f"out={tmp_path}/b", check=True)
     for f in ("episodes.csv", "control.csv", "greedy.csv"):

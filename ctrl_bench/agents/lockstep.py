@@ -10,10 +10,12 @@ clipping at 10, Adam), with the target network copied at each of the session's e
 
 Who acts, per session and step, follows :class:`ctrl_bench.agents.ctdqn.CTDQN`: random actions
 before ``learning_starts``; then with probability omega the tutor, else epsilon-greedy on the
-online network. Greedy actions are read from numpy views of the same weights (no torch call
-per env step). Sessions are independent: session s's records depend on its own seed only, not
-on which sessions share its stack (tested), so a run resumed from per-session checkpoints
-gives the records of an uninterrupted one.
+online network (epsilon is 0 at a session's very first step, as DQN's exploration rate is
+until its first ``_on_step``). Greedy actions are read from numpy views of the same weights
+(no torch call per env step). Sessions are independent: session s's records depend on its own
+seed only, not on which sessions share its stack (tested), so a run resumed from per-session
+checkpoints gives the records of an uninterrupted one. A session whose return or weights turn
+NaN stops; its stack-mates go on, and the fault is raised when they are done.
 
 ``engine=gym`` is the stable-baselines3 class itself, the reference (``run_deep_session``).
 """
@@ -264,21 +266,22 @@ def run_stack(entries: list[tuple], progress=None, store=None) -> Iterator[tuple
     sequence, fingerprint), their specs of one :func:`stack_key`; yields (tag, raw) as each
     session finishes. ``progress`` is called with (index, episodes); ``store`` as for
     :func:`run_sessions`."""
+    if not entries:
+        return
     keys = {stack_key(e[1]) for e in entries}
     if len(keys) != 1:
         raise ValueError("sessions of one stack must share scenario, network and budget")
     torch.set_num_threads(1)
-    # Adam's second moments decay into denormal floats, where the CPU's arithmetic is several
-    # times slower: flushed to zero while this engine trains, back to torch's default after
-    torch.set_flush_denormal(True)
     try:
         yield from _train(entries, progress, store)
     finally:
-        torch.set_flush_denormal(False)
+        torch.set_flush_denormal(False)  # torch's default (see the update step in _train)
 
 
 def _train(entries, progress, store) -> Iterator[tuple]:
-    from ctrl_bench.checks import NumericalFault
+    import gymnasium as gym
+
+    from ctrl_bench.checks import ConfigError, NumericalFault
     from ctrl_bench.rundir import RunDirError
 
     spec = entries[0][1]  # the shared settings (stack_key); per-session ones from ss.spec
@@ -305,7 +308,13 @@ def _train(entries, progress, store) -> Iterator[tuple]:
             )
         )
     env0 = sessions[0].env
-    obs_dim = int(np.prod(env0.observation_space.shape))
+    space = env0.observation_space
+    if not (isinstance(space, gym.spaces.Box) and np.issubdtype(space.dtype, np.floating)):
+        raise ConfigError(
+            "engine", "fast", f"the fast deep engine takes float vector observations, not "
+            f"{space}; engine=gym (stable-baselines3) preprocesses others"
+        )  # fmt: skip
+    obs_dim = int(np.prod(space.shape))
     n_actions = int(env0.action_space.n)
     sizes = [obs_dim, *a.net_arch, n_actions]
     online = init_params(sizes, model_seeds)
@@ -409,6 +418,7 @@ def _train(entries, progress, store) -> Iterator[tuple]:
     for si, ss in enumerate(sessions):
         if ss.e >= spec.episodes:  # a checkpoint of a finished session (not written, but safe)
             yield finish(si, ss)
+    faults: list = []
     while not all(ss.done for ss in sessions):
         # 1. who acts, per session (CTDQN._sample_action)
         actions = np.zeros(S, dtype=np.int64)
@@ -421,7 +431,7 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                 actions[si], sources[si] = ss.rng.integers(n_actions), SRC_RANDOM
             elif omegas[si] > 0.0 and ss.rng.random() < omegas[si]:
                 actions[si], sources[si] = int(ss.tutor(ss.obs)), SRC_TUTOR
-            elif ss.rng.random() < epsilons[si]:
+            elif ss.rng.random() < (epsilons[si] if ss.t > 0 else 0.0):
                 actions[si], sources[si] = ss.rng.integers(n_actions), SRC_RANDOM
             else:
                 need_greedy.append(si)
@@ -437,7 +447,7 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                 continue
             obs2, r, terminated, truncated, info = ss.env.step(int(actions[si]))
             ss.t += 1
-            ss.ret += float(r)
+            ss.ret += float(np.float32(r))  # as SB3's vec env hands it on: float32
             ss.length += 1
             ss.counts[sources[si]] += 1
             end = terminated or truncated
@@ -452,15 +462,18 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                 ss.e += 1
                 ss.ret, ss.length = 0.0, 0
                 ss.counts[:] = 0
+                fault = None
                 if not np.isfinite(row[records.RETURN]):
-                    raise NumericalFault(
-                        f"session {ss.index}, episode {ss.e}: a NaN or infinite return"
-                    )
-                if not all(np.isfinite(p[si]).all() for p in online_np):
-                    raise NumericalFault(
+                    fault = f"session {ss.index}, episode {ss.e}: a NaN or infinite return"
+                elif not all(np.isfinite(p[si]).all() for p in online_np):
+                    fault = (
                         f"session {ss.index}, episode {ss.e}: a NaN or infinite Q-network "
                         "weight (the loss diverged); the session stops"
                     )
+                if fault is not None:  # this session stops; its stack-mates go on
+                    ss.done = True
+                    faults.append((ss.tag, fault))
+                    continue
                 if ss.e == a.snapshot_episode:
                     control, traj = sc.evaluate(
                         greedy_of(si), ss.eval_env, eval_steps, ss.eval_seed
@@ -490,8 +503,8 @@ def _train(entries, progress, store) -> Iterator[tuple]:
         if all(ss.done for ss in sessions):
             break
         # 4. one gradient step for every session that stored a transition past learning_starts
-        # (a finished session trains on too, on its own buffer: its results are taken, and the
-        # stack then stays on the fast path with no mask)
+        # (a finished session's slot trains on too, on its first transition over and over: its
+        # results are taken, nothing of it reaches the others, and the stack stays unmasked)
         mask = np.array([ss.done or ss.t > a.learning_starts for ss in sessions])
         if mask.any():
             idx = np.zeros((S, a.batch_size), dtype=np.int64)
@@ -506,9 +519,19 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                 torch.from_numpy(buf_next[rows, idx]),
                 torch.from_numpy(buf_done[rows, idx]),
             )
+            # Adam's second moments decay into denormal floats, where the CPU's arithmetic is
+            # several times slower: flushed to zero for the update only (the env, the tutor and
+            # the greedy actions run with torch's default)
+            torch.set_flush_denormal(True)
             td_update(online, target, adam, batch, a.gamma, mask)
+            torch.set_flush_denormal(False)
         for si in stored:
             ss = sessions[si]
             if ss.save_now:
                 save(si, ss)
                 ss.save_now = False
+    if faults:
+        tag, message = faults[0]
+        err = NumericalFault(message)
+        err.tag = tag  # which run (run_many names its folder)
+        raise err

@@ -5,7 +5,9 @@ another in this process, but instead of training, the job is set aside; once all
 fast deep engine's sessions of every job (the rows of one table: DQN and CT-DQN at each
 omega) are trained in shared stacks by :func:`ctrl_bench.runner.run_many`, in ``workers``
 processes, and each job's run folder gets the files a run of its own would write. Jobs the
-fast deep engine does not train run one after another, as under the basic launcher.
+fast deep engine does not train run at once, one after another, each with its sessions on
+every core, as under Hydra's basic launcher. Without a sweep (no ``-m``) the launcher is not
+used: the run runs as it would without it.
 
     ctrl-bench run experiment=table5_7 hydra/launcher=lockstep out=runs/table5_7_fast
 """
