@@ -19,8 +19,8 @@ test: install
 	$(BIN)/python -m pytest
 
 lint: install
-	$(BIN)/ruff check ctrl_bench tests bench results
-	$(BIN)/ruff format --check ctrl_bench tests bench results
+	$(BIN)/ruff check ctrl_bench hydra_plugins tests bench results
+	$(BIN)/ruff format --check ctrl_bench hydra_plugins tests bench results
 
 bench: install
 	$(BIN)/python bench/bench_engines.py

@@ -34,7 +34,8 @@ def spec_for(engine: str, sessions: int, episodes: int, steps: int):
     from ctrl_bench.config import build_spec
 
     overrides = ["env=lunar", "algo=ctdqn", "omega=0.05", f"sessions={sessions}",
-                 f"episodes={episodes}", f"steps={steps}", f"engine={engine}", "seed=0"]  # fmt: skip
+                 f"episodes={episodes}", f"steps={steps}", f"engine={engine}",
+                 "seed=0"]  # fmt: skip
     with initialize_config_dir(version_base=None, config_dir=str(CONF)):
         cfg = OmegaConf.to_container(compose("config", overrides=overrides), resolve=True)
     return build_spec(cfg)
@@ -93,8 +94,9 @@ def main() -> None:
           f"thread, medians of {args.repeats}")  # fmt: skip
     print(f"{'engine':<34}{'updates/s':>12}{'x reference':>13}")
     for (engine, s), v in med.items():
-        name = {"gym": "gym (stable-baselines3), 1 session",
-                "gym-flushed": "gym, denormals flushed (as fast)"}.get(engine, f"fast, S = {s}")  # fmt: skip
+        names = {"gym": "gym (stable-baselines3), 1 session",
+                 "gym-flushed": "gym, denormals flushed (as fast)"}  # fmt: skip
+        name = names.get(engine, f"fast, S = {s}")
         print(f"{name:<34}{v:>12.0f}{v / ref:>13.2f}")
     sizes = [8, 128, 128, 4]
     flops, gemm, bound = flop_bound(sizes, 64, 12)

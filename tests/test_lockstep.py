@@ -252,7 +252,8 @@ def test_rows_trained_together_record_as_each_row_alone(tmp_path):
 
 
 SMALL_RUN = ["env=pendulum", "env.reward=gym", "algo=ctdqn", "sessions=2", "episodes=2",
-             "steps=30", "algo.net_arch=[8]", "algo.buffer_size=200", "algo.batch_size=8"]  # fmt: skip
+             "steps=30", "algo.net_arch=[8]", "algo.buffer_size=200",
+             "algo.batch_size=8"]  # fmt: skip
 
 
 def test_a_finished_fast_run_reruns_as_a_no_op(tmp_path):
