@@ -44,7 +44,7 @@ tutor:
   - 5.83
   - 1.83
 omega: 0.01
-sessions: 10
+sessions: 30
 episodes: 100
 steps: 400
 seed: 20
