@@ -14,11 +14,12 @@ TINY = ["sessions=3", "episodes=3", "steps=60", "algo.net_arch=[16]", "algo.buff
         "algo.batch_size=8", "algo.snapshot_episode=2"]  # fmt: skip
 
 
-def _spec(*overrides):
+def _spec(*overrides, env="pendulum"):
     from ctrl_bench.cli import _compose
     from ctrl_bench.config import build_spec
 
-    cfg = _compose(["env=pendulum", "env.reward=gym", "algo=ctdqn", *TINY, *overrides])
+    first = ["env=pendulum", "env.reward=gym"] if env == "pendulum" else [f"env={env}"]
+    cfg = _compose([*first, "algo=ctdqn", *TINY, *overrides])
     return build_spec(OmegaConf.to_container(cfg, resolve=True))
 
 
@@ -202,12 +203,18 @@ def test_same_seed_same_records_and_another_seed_other_records():
     assert not np.array_equal(a[0]["out"], c[0]["out"])
 
 
-def test_a_session_records_the_same_alone_as_in_its_stack():
-    spec = _spec()
+@pytest.mark.parametrize("env", ["pendulum", "lunar"])
+def test_a_session_records_the_same_alone_as_in_its_stack(env):
+    # on the lander the sessions end at different steps: the stack sheds them as they finish
+    extra = ["steps=120", "episodes=4", "algo.snapshot_episode=3"] if env == "lunar" else []
+    spec = _spec(*extra, env=env)
     together = _train(spec)
-    alone = _train(spec, indices=[1])
-    np.testing.assert_array_equal(alone[1]["out"], together[1]["out"])
-    np.testing.assert_array_equal(alone[1]["traj"], together[1]["traj"])
+    if env == "lunar":
+        assert len({int(r["out"][:, LENGTH].sum()) for r in together.values()}) == 3
+    for i in (0, 2):
+        alone = _train(spec, indices=[i])
+        np.testing.assert_array_equal(alone[i]["out"], together[i]["out"])
+        np.testing.assert_array_equal(alone[i]["traj"], together[i]["traj"])
 
 
 def test_a_nan_weight_stops_the_session_with_a_numerical_fault(monkeypatch):
@@ -293,3 +300,35 @@ def test_sessions_of_one_engine_are_not_continued_by_the_other(tmp_path, capsys)
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert "trained by ctrl_bench.agents.ctdqn.CTDQN" in err and "engine=gym" in err
+
+
+def test_a_nan_in_a_stacked_sweep_names_its_run_folder_and_fails_only_unfinished_runs(
+    tmp_path, monkeypatch, capsys
+):
+    import json
+
+    from ctrl_bench import cli
+
+    original = L.td_gradients
+    calls = {"n": 0}
+
+    def poisoned(online, target, batch, gamma, out=None):
+        grads, loss = original(online, target, batch, gamma, out)
+        calls["n"] += 1
+        if calls["n"] > 40 and grads[0].shape[0] == 2:  # after the first episode (30 steps),
+            grads[0][0].fill_(float("nan"))  # the stack's first session, until it leaves
+        return grads, loss
+
+    monkeypatch.setattr(L, "td_gradients", poisoned)
+    small = ["episodes=3", "steps=30", "algo.buffer_size=200", "algo.batch_size=8",
+             "algo.net_arch=[8]", "sessions=1", "hydra.launcher.workers=1"]  # fmt: skip
+    with pytest.raises(SystemExit) as e:
+        cli.main(["run", "experiment=table5_5", "hydra/launcher=lockstep", "row=dqn,ctdqn_0.1",
+                  *small, f"out={tmp_path}"])  # fmt: skip
+    assert e.value.code == cli.EXIT_FAULT
+    err = capsys.readouterr().err
+    status = {p.name.rsplit(",", 1)[-1]: json.loads((p / "run.json").read_text())["status"]
+              for p in tmp_path.iterdir() if p.is_dir()}  # fmt: skip
+    faulted = [r for r, s in status.items() if s == "failed"]
+    assert len(faulted) == 1 and faulted[0] in err and "NaN" in err
+    assert sorted(status.values()) == ["failed", "finished"]  # its stack-mate finished

@@ -129,6 +129,16 @@ class StackedAdam:
         return {"m": [m[s].clone() for m in self.m], "v": [v[s].clone() for v in self.v],
                 "step": int(self.steps[s])}  # fmt: skip
 
+    def subset(self, params: list[torch.Tensor], keep: list[int]) -> StackedAdam:
+        """The optimiser of ``params``, the rows ``keep`` of this one's, in that order."""
+        new = StackedAdam(params, self.lr)
+        with torch.no_grad():
+            for mine, old in zip(new.m + new.v, self.m + self.v, strict=True):
+                mine.copy_(old[keep])
+        for k, s in enumerate(keep):
+            new.steps[k].fill_(float(self.steps[s]))
+        return new
+
     @torch.no_grad()
     def restore(self, s: int, state: dict) -> None:
         for m, v, ms, vs in zip(self.m, self.v, state["m"], state["v"], strict=True):
@@ -327,14 +337,18 @@ def _train(entries, progress, store) -> Iterator[tuple]:
     buf_act = np.zeros((S, cap, 1), dtype=np.int64)
     buf_rew = np.zeros((S, cap, 1), dtype=np.float32)
     buf_done = np.zeros((S, cap, 1), dtype=np.float32)
-    rows = np.arange(S)[:, None]
+    # the network rows: session si trains in row slot[si] of the stacks; a finished session's
+    # row is dropped (the stacks shrink), its buffer row stays where it was
+    slot = list(range(S))
+    live = list(range(S))
     omegas = [float(ss.spec.agent.omega) for ss in sessions]
     epsilons = [float(ss.spec.agent.epsilon) for ss in sessions]
 
     def greedy_of(s: int):
         def act(obs):
             x = np.asarray(obs, dtype=np.float32).reshape(1, -1)
-            return int(np.argmax(q_values([p[s : s + 1] for p in online_np], x[None])))
+            k = slot[s]
+            return int(np.argmax(q_values([p[k : k + 1] for p in online_np], x[None])))
 
         return act
 
@@ -347,11 +361,12 @@ def _train(entries, progress, store) -> Iterator[tuple]:
 
     def save(si: int, ss: _Session) -> None:
         n = cap if ss.full else ss.pos
+        k = slot[si]
         training = {
             "engine": TRAINER,
-            "online": [p[si].clone() for p in online],
-            "target": [p[si].clone() for p in target],
-            "adam": adam.state(si),
+            "online": [p[k].clone() for p in online],
+            "target": [p[k].clone() for p in target],
+            "adam": adam.state(k),
             "buffer": {
                 "obs": buf_obs[si, :n].copy(),
                 "next": buf_next[si, :n].copy(),
@@ -437,9 +452,9 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                 need_greedy.append(si)
                 sources[si] = SRC_GREEDY
         if need_greedy:
-            q = q_values(online_np, obs_now[:, None, :])[:, 0, :]
+            q = q_values(online_np, obs_now[live][:, None, :])[:, 0, :]
             for si in need_greedy:
-                actions[si] = int(np.argmax(q[si]))
+                actions[si] = int(np.argmax(q[slot[si]]))
         # 2. the envs step; episode ends: target copy, records, NaN check, snapshot
         stored = []
         for si, ss in enumerate(sessions):
@@ -453,8 +468,9 @@ def _train(entries, progress, store) -> Iterator[tuple]:
             end = terminated or truncated
             transition = (obs2, float(r), bool(terminated))
             if end:
+                k = slot[si]
                 for pt, po in zip(target, online, strict=True):
-                    pt[si].copy_(po[si])
+                    pt[k].copy_(po[k])
                 row = ss.out[ss.e]
                 row[records.RETURN], row[records.LENGTH] = ss.ret, ss.length
                 row[records.GOAL] = float(info.get("goal", False))
@@ -465,7 +481,7 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                 fault = None
                 if not np.isfinite(row[records.RETURN]):
                     fault = f"session {ss.index}, episode {ss.e}: a NaN or infinite return"
-                elif not all(np.isfinite(p[si]).all() for p in online_np):
+                elif not all(np.isfinite(p[slot[si]]).all() for p in online_np):
                     fault = (
                         f"session {ss.index}, episode {ss.e}: a NaN or infinite Q-network "
                         "weight (the loss diverged); the session stops"
@@ -502,16 +518,26 @@ def _train(entries, progress, store) -> Iterator[tuple]:
             stored.append(si)
         if all(ss.done for ss in sessions):
             break
-        # 4. one gradient step for every session that stored a transition past learning_starts
-        # (a finished session's slot trains on too, on its first transition over and over: its
-        # results are taken, nothing of it reaches the others, and the stack stays unmasked)
-        mask = np.array([ss.done or ss.t > a.learning_starts for ss in sessions])
+        # 4. the finished sessions leave the stacks (their results are out)
+        if any(sessions[si].done for si in live):
+            keep = [slot[si] for si in live if not sessions[si].done]
+            live = [si for si in live if not sessions[si].done]
+            for k, si in enumerate(live):
+                slot[si] = k
+            online = [p[keep].contiguous() for p in online]
+            target = [p[keep].contiguous() for p in target]
+            adam = adam.subset(online, keep)
+            online_np = [p.numpy() for p in online]
+        # 5. one gradient step for every session that stored a transition past learning_starts
+        mask = np.array([sessions[si].t > a.learning_starts for si in live])
         if mask.any():
-            idx = np.zeros((S, a.batch_size), dtype=np.int64)
-            for si, ss in enumerate(sessions):
+            idx = np.zeros((len(live), a.batch_size), dtype=np.int64)
+            for k, si in enumerate(live):
+                ss = sessions[si]
                 upper = cap if ss.full else max(ss.pos, 1)
-                if mask[si] and not ss.done:
-                    idx[si] = ss.rng.integers(0, upper, size=a.batch_size)
+                if mask[k]:
+                    idx[k] = ss.rng.integers(0, upper, size=a.batch_size)
+            rows = np.array(live)[:, None]
             batch = (
                 torch.from_numpy(buf_obs[rows, idx]),
                 torch.from_numpy(buf_act[rows, idx]),
