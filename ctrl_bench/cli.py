@@ -6,6 +6,7 @@ Bad input gets one line on stderr and exit code 2, before any work starts.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import sys
 from pathlib import Path
@@ -319,19 +320,29 @@ def _hydra_task(cfg) -> None:
              "fresh": plain["fresh"]}
         )  # fmt: skip
         return
-    try:
+    with _run_errors(f"{run_dir}: "):
         summary = runner.run(
             spec, run_dir, plain, command=command, fresh=plain["fresh"], quiet=parallel
         )
+    print(_summary_line(run_dir, summary), flush=True)
+
+
+@contextlib.contextmanager
+def _run_errors(where: str = ""):
+    """A run's refusals (exit 2), interruption (130) and numerical fault (3), each one line;
+    ``where`` prefixes the fault (the run folder, when the fault does not name it)."""
+    from ctrl_bench import runner
+
+    try:
+        yield
     except runner.RunDirError as e:
         fail(str(e))
     except runner.Interrupted as e:
         print(f"ctrl-bench: {e}", file=sys.stderr, flush=True)
         sys.exit(EXIT_INTERRUPTED)
     except runner.NumericalFault as e:
-        print(f"ctrl-bench: error: {run_dir}: {e}", file=sys.stderr)
+        print(f"ctrl-bench: error: {where}{e}", file=sys.stderr)
         sys.exit(EXIT_FAULT)
-    print(_summary_line(run_dir, summary), flush=True)
 
 
 def run_set_aside(jobs: list[dict], workers: int | None) -> None:
@@ -339,16 +350,8 @@ def run_set_aside(jobs: list[dict], workers: int | None) -> None:
     trained together; one summary line per job, the errors and exit codes of a single run."""
     from ctrl_bench import runner
 
-    try:
+    with _run_errors():  # run_many's faults name their run folder
         summaries = runner.run_many(jobs, workers)
-    except runner.RunDirError as e:
-        fail(str(e))
-    except runner.Interrupted as e:
-        print(f"ctrl-bench: {e}", file=sys.stderr, flush=True)
-        sys.exit(EXIT_INTERRUPTED)
-    except runner.NumericalFault as e:
-        print(f"ctrl-bench: error: {e}", file=sys.stderr)
-        sys.exit(EXIT_FAULT)
     for job, summary in zip(jobs, summaries, strict=True):
         print(_summary_line(job["run_dir"], summary), flush=True)
 
