@@ -66,15 +66,15 @@ def from_linear(layers: list) -> list[torch.Tensor]:
     return [t.clone() for t in out]
 
 
-def q_values(params, x):
-    """(S, B, in) -> (S, B, actions), torch or numpy: ReLU between the layers."""
-    mm = np.matmul if isinstance(x, np.ndarray) else torch.matmul
+def q_values(params_np: list[np.ndarray], x: np.ndarray) -> np.ndarray:
+    """(S, B, in) -> (S, B, actions) on numpy views of the weights (the greedy actions: no
+    torch call per env step); :func:`forward` is the update's torch pass."""
     h = x
-    last = len(params) // 2 - 1
+    last = len(params_np) // 2 - 1
     for i in range(last + 1):
-        h = mm(h, params[2 * i]) + params[2 * i + 1]
+        h = np.matmul(h, params_np[2 * i]) + params_np[2 * i + 1]
         if i < last:
-            h = np.maximum(h, 0.0) if isinstance(h, np.ndarray) else torch.relu(h)
+            h = np.maximum(h, 0.0)
     return h
 
 
