@@ -66,6 +66,28 @@ class LunarTutor:
         return NOOP
 
 
+class HeuristicTutor:
+    """gymnasium's own lander controller (``lunar_lander.heuristic``, a hand-tuned PD law on the
+    angle and the hover height) as a tutor: a stronger one than the thesis's, for the ladder of
+    tutor quality (``results/beyond/``).
+
+    :param continuous: give the two throttles of ``LunarLanderContinuous`` instead of an action
+    """
+
+    def __init__(self, continuous: bool = False):
+        from types import SimpleNamespace
+
+        # heuristic(env, s) reads only env.unwrapped.continuous
+        self._env = SimpleNamespace(unwrapped=SimpleNamespace(continuous=bool(continuous)))
+        self.continuous = bool(continuous)
+
+    def __call__(self, obs):
+        from gymnasium.envs.box2d.lunar_lander import heuristic
+
+        a = heuristic(self._env, np.asarray(obs, dtype=np.float64))
+        return np.asarray(a, dtype=np.float32) if self.continuous else int(a)
+
+
 def landed(env) -> bool:
     """Whether the episode ended with the lander at rest on both legs, not crashed."""
     base = env.unwrapped

@@ -1,0 +1,8 @@
+# The thesis's lander tutor (conf/tutor/lunar.yaml) with its vertical gains degraded to 0.25x: a
+# lower rung of the tutor-quality ladder (results/beyond/tutor_quality/). Scaling all of K by c > 0
+# would change nothing (the thruster mapping of 5.4.3 reads signs and a comparison only).
+defaults:
+  - lunar
+  - _self_
+name: lunar_vertical_0.25
+K: [[470.0, 474.7, 0.0, 0.0], [0.0, 0.0, 117.5, 118.675]]   # (5.19) with the y row times 0.25
