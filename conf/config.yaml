@@ -16,7 +16,7 @@ sessions: 2        # S: independent sessions, each with its own seed and a fresh
 episodes: 200      # E: episodes per session
 steps: ${env.steps}  # N: steps per episode (the env's default)
 seed: 0            # root seed; session seeds are spawned from it
-engine: ${oc.select:env.engine,fast}  # fast: compiled numba loop (tabular), sessions in lockstep (DQN / CT-DQN) | gym: gymnasium's env in a Python loop (tabular), stable-baselines3's DQN (deep); an env may name its own default
+engine: ${oc.select:algo.engine,${oc.select:env.engine,fast}}  # fast: compiled numba loop (tabular), sessions in lockstep (DQN / CT-DQN) | gym: gymnasium's env in a Python loop (tabular), stable-baselines3 (deep); an algo (sac, td3, qrdqn: gym) or an env may name its own default
 jobs: null         # session processes in parallel; null = one per core (1 under a parallel launcher)
 session: null      # run only this session index of the S (same seed as in the full run); null = all
 checkpoint_every: ${oc.select:env.checkpoint_every,0}  # deep agents: save the session every this many episodes, resume from it (0: off)

@@ -1,6 +1,34 @@
-"""ctrl-bench: Control-Tutored Reinforcement Learning experiments."""
+"""ctrl-bench: Control-Tutored Reinforcement Learning experiments.
+
+The tutored algorithms are importable from here and used like stable-baselines3's classes,
+with a ``tutor`` (a callable from one observation to an action) and ``omega``::
+
+    from ctrl_bench import CTSAC
+    model = CTSAC("MlpPolicy", env, tutor=my_controller, omega=0.1, seed=0)
+    model.learn(20_000)
+
+(imported on first use: ``import ctrl_bench`` alone loads no torch).
+"""
 
 __version__ = "0.1.0"
+
+_ALGORITHMS = {  # name -> module of the tutored off-policy classes
+    "CTDQN": "ctrl_bench.agents.ctdqn",
+    "CTQRDQN": "ctrl_bench.agents.tutored",
+    "CTSAC": "ctrl_bench.agents.tutored",
+    "CTTD3": "ctrl_bench.agents.tutored",
+    "TutoredExploration": "ctrl_bench.agents.tutored",
+    "EpisodeRecorder": "ctrl_bench.agents.ctdqn",
+}
+__all__ = sorted(_ALGORITHMS)
+
+
+def __getattr__(name: str):
+    if name in _ALGORITHMS:
+        import importlib
+
+        return getattr(importlib.import_module(_ALGORITHMS[name]), name)
+    raise AttributeError(f"module 'ctrl_bench' has no attribute {name!r}")
 
 
 def _register_envs() -> None:

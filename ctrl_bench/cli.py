@@ -40,8 +40,12 @@ then build the thesis's tables and figures from the run folders.
 APPENDABLE = (
     "env.checkpoint_every",
     "env.dqn.policy",
+    "env.engine",
     "tutor.",
     "env.kwargs.",
+    "algo.kwargs.",
+    "env.sac.",
+    "env.td3.",
 )  # "x.": any key under x
 # Hydra flags that take a value (so the value is not read as an override).
 _HYDRA_VALUE_FLAGS = {

@@ -24,8 +24,11 @@ from ctrl_bench.design import Design, DesignError, minimal_performance_design
 from ctrl_bench.runner import ENGINES, DeepAgent, RunSpec, TabularAgent
 from ctrl_bench.tutors import TutorSpec
 
-DEEP_ALGOS = {"dqn", "ctdqn"}
-TUTORED = {"ctql", "pctql", "tutor", "ctdqn"}  # algorithms that need a tutor
+DISCRETE_DEEP = {"dqn", "ctdqn", "qrdqn", "ctqrdqn"}  # on a Discrete action space
+CONTINUOUS_DEEP = {"sac", "ctsac", "td3", "cttd3"}  # on a Box action space
+DEEP_ALGOS = DISCRETE_DEEP | CONTINUOUS_DEEP
+FAST_ALGOS = {"dqn", "ctdqn"}  # the ones the fast deep engine trains
+TUTORED = {"ctql", "pctql", "tutor", "ctdqn", "ctqrdqn", "ctsac", "cttd3"}  # need a tutor
 POLICIES = {"tutor", "random"}  # no learning: they run on a tabular or a deep view
 ALGOS = set(tab.RULES) | DEEP_ALGOS
 
@@ -70,8 +73,9 @@ def _tutor(cfg: dict, sc):
 
 
 def _agents(sc) -> str:
+    deep = CONTINUOUS_DEEP if getattr(sc, "continuous", False) else DISCRETE_DEEP
     names = (sorted(set(tab.RULES) - {"mpql"}) if sc.tabular else []) + (
-        sorted(DEEP_ALGOS) if sc.deep else []
+        sorted(deep) if sc.deep else []
     )
     names += [] if sc.tabular else sorted(POLICIES)
     names += ["mpql"] if sc.mpql and sc.tabular else []
@@ -88,8 +92,9 @@ def _validated(cfg: dict):
     env, algo = cfg["env"].get("name", "?"), cfg["algo"]["name"]
     sc = scenario(cfg)
     deep = algo in DEEP_ALGOS
+    continuous = bool(getattr(sc, "continuous", False))  # the deep env's actions are a Box
     fits = (
-        (deep and sc.deep)
+        (deep and sc.deep and (algo in CONTINUOUS_DEEP) == continuous)
         or (algo in POLICIES and (sc.tabular or sc.deep))
         or (not deep and algo not in POLICIES and sc.tabular and (algo != "mpql" or sc.mpql))
     )
@@ -184,17 +189,33 @@ def _validate_tabular(cfg: dict, sc) -> None:
 
 
 def _validate_deep(cfg: dict) -> None:
+    algo = cfg["algo"]["name"]
     arch = get(cfg, "algo.net_arch")
     if not (isinstance(arch, (list, tuple)) and arch and all(is_int(n) and n > 0 for n in arch)):
         raise ConfigError("algo.net_arch", arch, "a list of positive layer sizes")
     real(cfg, "algo.learning_rate", 0.0, 1.0, lo_open=True)
     real(cfg, "algo.gamma", 0.0, 1.0, lo_open=True)
-    real(cfg, "algo.epsilon", 0.0, 1.0)
+    if algo in DISCRETE_DEEP:
+        real(cfg, "algo.epsilon", 0.0, 1.0)
+    if algo in ("td3", "cttd3"):
+        real(cfg, "algo.action_noise", 0.0)
+    kwargs = cfg["algo"].get("kwargs", {})
+    if not isinstance(kwargs, dict):
+        raise ConfigError("algo.kwargs", kwargs, "a mapping of the algorithm's other arguments")
+    if kwargs:
+        _check_kwargs(algo, kwargs)
     integer(cfg, "algo.buffer_size", 1)
     integer(cfg, "algo.batch_size", 1)
     integer(cfg, "algo.learning_starts", 0)
     integer(cfg, "algo.snapshot_episode", 1)
-    choice(cfg, "algo.policy", {"mlp", "cnn"})
+    choice(cfg, "algo.policy", {"mlp", "cnn"} if algo in DISCRETE_DEEP else {"mlp"})
+    if cfg["engine"] == "fast" and algo not in FAST_ALGOS:
+        raise ConfigError(
+            "engine",
+            "fast",
+            f"the fast deep engine trains dqn and ctdqn; algo={algo} trains on "
+            "stable-baselines3: engine=gym",
+        )
     if cfg["engine"] == "fast" and cfg["algo"]["policy"] != "mlp":
         raise ConfigError(
             "engine",
@@ -202,6 +223,36 @@ def _validate_deep(cfg: dict) -> None:
             "the fast deep engine batches MLP Q-networks; a CNN policy (car racing) trains on "
             "stable-baselines3: engine=gym",
         )
+
+
+# the constructor arguments that the runner sets from the typed keys (algo.net_arch, ...) or
+# that A.1's training of DQN's family fixes; algo.kwargs may name any other
+SET_BY_RUNNER = {"self", "policy", "env", "tutor", "omega", "learning_rate", "buffer_size",
+                 "learning_starts", "batch_size", "gamma", "seed", "device", "verbose",
+                 "action_noise", "_init_setup_model"}  # fmt: skip
+SET_FOR_Q_LEARNERS = {"train_freq", "gradient_steps", "target_update_interval",
+                      "exploration_initial_eps", "exploration_final_eps"}  # fmt: skip
+
+
+def _check_kwargs(algo: str, kwargs: dict) -> None:
+    """Refuse an ``algo.kwargs`` entry the algorithm's class has no argument for, or one that
+    the runner sets itself."""
+    import inspect
+
+    from ctrl_bench.agents import tutored
+
+    cls = tutored.ALGORITHMS[algo.removeprefix("ct")]
+    allowed = set(inspect.signature(cls.__init__).parameters) - SET_BY_RUNNER
+    if algo in DISCRETE_DEEP:
+        allowed -= SET_FOR_Q_LEARNERS
+    for key in kwargs:
+        if key not in allowed:
+            raise ConfigError(
+                f"algo.kwargs.{key}",
+                kwargs[key],
+                f"an argument of {cls.__name__} that "
+                f"ctrl-bench does not set itself: {', '.join(sorted(allowed))}",
+            )
 
 
 def _mpql_design(cfg: dict, sc) -> Design:
@@ -227,16 +278,18 @@ def build_spec(cfg: dict) -> RunSpec:
     if algo["name"] in DEEP_ALGOS:
         agent = DeepAgent(
             name=algo["name"],
-            omega=float(cfg["omega"]) if algo["name"] == "ctdqn" else 0.0,
+            omega=float(cfg["omega"]) if algo["name"] in TUTORED else 0.0,
             net_arch=tuple(int(n) for n in algo["net_arch"]),
             learning_rate=float(algo["learning_rate"]),
             gamma=float(algo["gamma"]),
-            epsilon=float(algo["epsilon"]),
+            epsilon=float(algo.get("epsilon", 0.0)),
             buffer_size=int(algo["buffer_size"]),
             batch_size=int(algo["batch_size"]),
             learning_starts=int(algo["learning_starts"]),
             snapshot_episode=int(algo["snapshot_episode"]),
             policy=str(algo["policy"]),
+            action_noise=float(algo.get("action_noise", 0.0)),
+            kwargs=tuple(sorted((algo.get("kwargs") or {}).items())),
         )
         return RunSpec(
             scenario=sc,

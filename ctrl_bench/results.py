@@ -43,10 +43,18 @@ LABELS = {
     "mpql": "mpQL",
     "dqn": "DQN",
     "ctdqn": "CT-DQN",
+    "qrdqn": "QR-DQN",
+    "ctqrdqn": "CT-QR-DQN",
+    "sac": "SAC",
+    "ctsac": "CT-SAC",
+    "td3": "TD3",
+    "cttd3": "CT-TD3",
 }
 # the learners first (tabular, then deep), then the two baselines that learn nothing
-ORDER = {"ql": 0, "ctql": 1, "pctql": 2, "mpql": 3, "dqn": 4, "ctdqn": 5, "tutor": 6, "random": 7}
-OMEGA_ALGOS = ("pctql", "ctdqn")  # rows that differ by omega
+ORDER = {"ql": 0, "ctql": 1, "pctql": 2, "mpql": 3, "dqn": 4, "ctdqn": 5, "qrdqn": 5.1,
+         "ctqrdqn": 5.2, "sac": 5.3, "ctsac": 5.4, "td3": 5.5, "cttd3": 5.6, "tutor": 6,
+         "random": 7}  # fmt: skip
+OMEGA_ALGOS = ("pctql", "ctdqn", "ctqrdqn", "ctsac", "cttd3")  # rows that differ by omega
 
 
 def row_key(config: dict) -> tuple[str, float | None]:

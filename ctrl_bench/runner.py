@@ -91,20 +91,24 @@ class TabularAgent:
 
 @dataclass(frozen=True)
 class DeepAgent:
-    """DQN or CT-DQN on stable-baselines3 (Section 5.3, Appendix A.1).
+    """A deep off-policy agent: DQN or CT-DQN (Section 5.3, Appendix A.1), QR-DQN, SAC or TD3,
+    tutored (``ct*``) or not (:mod:`ctrl_bench.agents.tutored`).
 
-    :param name: dqn or ctdqn (dqn is ctdqn with omega = 0)
+    :param name: dqn, ctdqn, qrdqn, ctqrdqn, sac, ctsac, td3 or cttd3 (each untutored one is
+        its tutored class with omega = 0)
     :param omega: probability of the tutor's action at a training step (5.10)
     :param net_arch: hidden layer sizes of the Q-network (ReLU)
     :param learning_rate: Adam learning rate
     :param gamma: discount factor
-    :param epsilon: epsilon^rl, constant
+    :param epsilon: epsilon^rl, constant (DQN, QR-DQN)
     :param buffer_size: replay buffer size N_b
     :param batch_size: minibatch sampled at every step
     :param learning_starts: steps of random actions before learning (the thesis has none: 0)
     :param snapshot_episode: the greedy policy's control metrics are taken after this episode
     :param policy: mlp (dense layers ``net_arch``) or cnn (A.1's convolutional body, then a
         dense layer of ``net_arch[0]``)
+    :param action_noise: TD3's Gaussian exploration noise, std on the [-1, 1]-scaled action
+    :param kwargs: the algorithm's other constructor arguments, as (name, value) pairs
     """
 
     name: str
@@ -118,6 +122,13 @@ class DeepAgent:
     learning_starts: int
     snapshot_episode: int
     policy: str = "mlp"
+    action_noise: float = 0.0
+    kwargs: tuple = ()
+
+    @property
+    def q_learner(self) -> bool:
+        """DQN's family (a Q-network, epsilon-greedy, A.1's target copy per episode)."""
+        return self.name in ("dqn", "ctdqn", "qrdqn", "ctqrdqn")
 
 
 @dataclass(frozen=True)
@@ -176,7 +187,11 @@ def run_session(
 def lockstep(spec: RunSpec) -> bool:
     """Whether the run's sessions train together on the fast deep engine
     (:mod:`ctrl_bench.agents.lockstep`): DQN / CT-DQN with ``engine=fast``."""
-    return isinstance(spec.agent, DeepAgent) and spec.engine == "fast"
+    return (
+        isinstance(spec.agent, DeepAgent)
+        and spec.agent.name in ("dqn", "ctdqn")
+        and spec.engine == "fast"
+    )
 
 
 def run_group(spec: RunSpec, items: list, progress=None, fingerprints=None) -> list[dict]:
@@ -189,6 +204,8 @@ def run_group(spec: RunSpec, items: list, progress=None, fingerprints=None) -> l
 
 def greedy(model):
     """obs -> the model's greedy action (``deterministic=True``: the tutor never acts)."""
+    if model.action_space.shape:  # a Box: the action vector
+        return lambda obs: model.predict(obs, deterministic=True)[0]
     return lambda obs: int(model.predict(obs, deterministic=True)[0])
 
 
@@ -201,11 +218,28 @@ def run_policy_session(spec: RunSpec, session: int, seed: np.random.SeedSequence
     env = sc.make_deep_env(spec.steps)
     eval_steps = sc.evaluation_steps(spec.steps)
     eval_env = sc.make_deep_env(eval_steps)
+    space = env.action_space
     if spec.agent.rule == tab.TUTOR:
         tutor = sc.make_tutor(spec.tutor)
-        act, source = (lambda obs: int(tutor(obs))), tab.SRC_TUTOR
+        if space.shape:  # a Box: the tutor's vector clipped to it, as the tutored agents take it
+
+            def act(obs):
+                a = np.asarray(tutor(obs), dtype=space.dtype).reshape(space.shape)
+                return np.clip(a, space.low, space.high)
+        else:
+
+            def act(obs):
+                return int(tutor(obs))
+
+        source = tab.SRC_TUTOR
+    elif space.shape:  # uniform on the Box, from the session's generator
+
+        def act(obs):
+            return rng.uniform(space.low, space.high).astype(space.dtype)
+
+        source = tab.SRC_RANDOM
     else:
-        n = int(env.action_space.n)
+        n = int(space.n)
         act, source = (lambda obs: tab.random_action(n, rng)), tab.SRC_RANDOM
     out = records.empty(spec.episodes)
     for e in range(spec.episodes):
@@ -226,6 +260,65 @@ def run_policy_session(spec: RunSpec, session: int, seed: np.random.SeedSequence
     return records.raw(session, out, traj, control)
 
 
+def build_model(a: DeepAgent, env, tutor, seed: int):
+    """The stable-baselines3 (or sb3-contrib) model of a deep agent on ``env``: DQN's family
+    trained as A.1 trains DQN (a minibatch at every step, a constant epsilon, the target copied
+    at each episode end by a callback), SAC and TD3 with their own settings (``a.kwargs``)."""
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    from ctrl_bench.agents import tutored
+    from ctrl_bench.agents.ctdqn import CTDQN
+
+    kwargs = dict(a.kwargs)
+    policy_kwargs: dict = {"net_arch": list(a.net_arch), **kwargs.pop("policy_kwargs", {})}
+    if "train_freq" in kwargs and isinstance(kwargs["train_freq"], list):
+        kwargs["train_freq"] = tuple(kwargs["train_freq"])  # [1, episode] from YAML
+    common = dict(
+        tutor=tutor,
+        omega=a.omega,
+        learning_rate=a.learning_rate,
+        buffer_size=a.buffer_size,
+        learning_starts=a.learning_starts,
+        batch_size=a.batch_size,
+        gamma=a.gamma,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+    if a.q_learner:
+        if a.policy == "cnn":
+            from ctrl_bench.agents.cnn import ThesisCNN
+
+            policy_kwargs = {
+                "features_extractor_class": ThesisCNN,
+                "features_extractor_kwargs": {"features_dim": int(a.net_arch[0])},
+                "net_arch": [],
+                # the fused CPU Adam: a quarter of the default's time on this network, same maths
+                "optimizer_kwargs": {"fused": True},
+            }
+        cls = CTDQN if a.name in ("dqn", "ctdqn") else tutored.CTQRDQN
+        return cls(
+            "CnnPolicy" if a.policy == "cnn" else "MlpPolicy",
+            env,
+            train_freq=1,  # a minibatch at every step (A.1)
+            gradient_steps=1,
+            target_update_interval=2**62,  # the target is updated per episode, by a callback
+            exploration_initial_eps=a.epsilon,  # constant epsilon^rl
+            exploration_final_eps=a.epsilon,
+            policy_kwargs=policy_kwargs,
+            **common,
+            **kwargs,
+        )
+    if a.name in ("td3", "cttd3"):
+        n = int(np.prod(env.action_space.shape))
+        if a.action_noise > 0:
+            kwargs["action_noise"] = NormalActionNoise(np.zeros(n), a.action_noise * np.ones(n))
+        cls = tutored.CTTD3
+    else:
+        cls = tutored.CTSAC
+    return cls("MlpPolicy", env, policy_kwargs=policy_kwargs, **common, **kwargs)
+
+
 def run_deep_session(
     spec: RunSpec,
     session: int,
@@ -242,7 +335,6 @@ def run_deep_session(
     import torch
 
     from ctrl_bench.agents.ctdqn import (
-        CTDQN,
         Checkpoint,
         EpisodeRecorder,
         EpisodeTargetUpdate,
@@ -252,7 +344,6 @@ def run_deep_session(
     torch.set_num_threads(1)  # one thread per session process
     a, sc = spec.agent, spec.scenario
     model_seed, eval_seed = (int(v) for v in seed.generate_state(2) % (2**31))
-    policy_kwargs: dict = {"net_arch": list(a.net_arch)}
     env = sc.make_deep_env(spec.steps)
     eval_steps = sc.evaluation_steps(spec.steps)
     eval_env = sc.make_deep_env(eval_steps)
@@ -261,44 +352,15 @@ def run_deep_session(
     def evaluate(model):
         return sc.evaluate(greedy(model), eval_env, eval_steps, eval_seed)
 
-    if a.policy == "cnn":
-        from ctrl_bench.agents.cnn import ThesisCNN
-
-        policy_kwargs = {
-            "features_extractor_class": ThesisCNN,
-            "features_extractor_kwargs": {"features_dim": int(a.net_arch[0])},
-            "net_arch": [],
-            # the fused CPU Adam: a quarter of the default's time on this network, same maths
-            "optimizer_kwargs": {"fused": True},
-        }
-    model = CTDQN(
-        "CnnPolicy" if a.policy == "cnn" else "MlpPolicy",
-        env,
-        tutor=tutor,
-        omega=a.omega,
-        learning_rate=a.learning_rate,
-        buffer_size=a.buffer_size,
-        learning_starts=a.learning_starts,
-        batch_size=a.batch_size,
-        gamma=a.gamma,
-        train_freq=1,  # a minibatch at every step (A.1)
-        gradient_steps=1,
-        target_update_interval=2**62,  # the target is updated per episode, by a callback
-        exploration_initial_eps=a.epsilon,  # constant epsilon^rl
-        exploration_final_eps=a.epsilon,
-        policy_kwargs=policy_kwargs,
-        seed=model_seed,
-        device="cpu",
-        verbose=0,
-    )
+    model = build_model(a, env, tutor, model_seed)
     snapshot = {}
 
     def on_episode(e, rec):
         if not np.isfinite(rec.out[e - 1, 0]):
             raise NumericalFault(f"session {session}, episode {e}: a NaN or infinite return")
-        if not all(torch.isfinite(w).all() for w in model.q_net.parameters()):
+        if not all(torch.isfinite(w).all() for w in model.policy.parameters()):
             raise NumericalFault(
-                f"session {session}, episode {e}: a NaN or infinite Q-network weight (the loss "
+                f"session {session}, episode {e}: a NaN or infinite network weight (the loss "
                 "diverged); the session stops"
             )
         if e == a.snapshot_episode:
@@ -307,7 +369,8 @@ def run_deep_session(
             progress(session, 1)
 
     rec = EpisodeRecorder(spec.episodes, on_episode)
-    callbacks = [EpisodeTargetUpdate(), rec]
+    # A.1: DQN's target copied at each episode end; SAC and TD3 keep their own soft updates
+    callbacks = [EpisodeTargetUpdate(), rec] if a.q_learner else [rec]
     resumed = False
     if spec.checkpoint_every and spec.checkpoint_dir:
         path = Path(spec.checkpoint_dir) / f"session_{session:04d}.ckpt"
@@ -1242,8 +1305,16 @@ def trainer(spec: RunSpec) -> str:
     if lockstep(spec):
         return "ctrl_bench.agents.lockstep (fast deep engine, sessions in lockstep)"
     if isinstance(spec.agent, DeepAgent):
-        return SB3_TRAINER
+        name = spec.agent.name
+        return SB3_TRAINER if name in ("dqn", "ctdqn") else OTHER_TRAINERS[name]
     return f"{spec.engine} engine"
+
+
+OTHER_TRAINERS = {  # what trains the deep agents that only the reference engine has
+    **dict.fromkeys(("qrdqn", "ctqrdqn"), "ctrl_bench.agents.tutored.CTQRDQN (sb3-contrib QRDQN)"),
+    **dict.fromkeys(("sac", "ctsac"), "ctrl_bench.agents.tutored.CTSAC (stable-baselines3 SAC)"),
+    **dict.fromkeys(("td3", "cttd3"), "ctrl_bench.agents.tutored.CTTD3 (stable-baselines3 TD3)"),
+}
 
 
 HISTORY_KEYS = (

@@ -20,20 +20,39 @@ GROUPS = {g: cli.group_options(g) for g in cli.GROUPS}
 
 
 def test_groups_are_populated():
-    assert GROUPS["env"] == ["carracing", "epidemic", "gym", "herding", "lunar", "pendulum"]
-    assert set(GROUPS["algo"]) == {"ql", "ctql", "pctql", "tutor", "random", "mpql", "dqn", "ctdqn"}
+    assert GROUPS["env"] == ["carracing", "epidemic", "gym", "herding", "lunar",
+                             "lunar_continuous", "pendulum", "pendulum_continuous"]  # fmt: skip
+    assert set(GROUPS["algo"]) == {
+        "ql",
+        "ctql",
+        "pctql",
+        "tutor",
+        "random",
+        "mpql",
+        "dqn",
+        "ctdqn",
+        "qrdqn",
+        "ctqrdqn",
+        "sac",
+        "ctsac",
+        "td3",
+        "cttd3",
+    }
     assert {"table5_1", "table5_2", "demo", "mpql"} <= set(GROUPS["experiment"])
 
 
-DEEP = {"dqn", "ctdqn"}
+DEEP = {"dqn", "ctdqn", "qrdqn", "ctqrdqn"}
+CONTINUOUS = {"sac", "ctsac", "td3", "cttd3"}
 HERDING = {"ql", "ctql", "pctql", "tutor", "random"}
 POLICIES = {"tutor", "random"}
-THESIS_ENVS = ["carracing", "herding", "lunar", "pendulum"]
+THESIS_ENVS = ["carracing", "herding", "lunar", "pendulum", "lunar_continuous",
+               "pendulum_continuous"]  # fmt: skip
 COMBOS = [
     (env, algo, env)  # each env with its own tutor
     for env, algo in itertools.product(THESIS_ENVS, GROUPS["algo"])
-    if env == "pendulum"
+    if (env == "pendulum" and algo not in CONTINUOUS)
     or (env in ("lunar", "carracing") and algo in DEEP | POLICIES)  # no tabular view
+    or (env.endswith("_continuous") and algo in CONTINUOUS | POLICIES)
     or (env == "herding" and algo in HERDING)
 ]
 
@@ -50,6 +69,7 @@ def test_every_tutor_option_composes():
     env_of = {"cartpole_lqr": "gym", "mountaincar_energy": "gym", "none": "pendulum", "gym": "gym"}
     for tutor in GROUPS["tutor"]:
         env = "epidemic" if tutor.startswith("epidemic") else env_of.get(tutor, tutor)
+        env = env if not tutor.startswith("lunar_") or tutor.endswith("continuous") else "lunar"
         algo = {"herding": "ctql", "none": "ql", "gym": "dqn"}.get(tutor, "tutor")
         extra = ["env.id=MountainCar-v0"] if tutor == "mountaincar_energy" else []
         cfg = _compose([f"env={env}", f"algo={algo}", f"tutor={tutor}", *extra])
@@ -160,6 +180,18 @@ BAD = [
     (["env.discretisation=floor"], "env.discretisation"),
     (["env.x0_random=3"], "env.x0_random"),
     (["algo=dqn", "env.x0_random=true"], "env.x0_random"),
+    (["env=pendulum_continuous", "algo=td3", "algo.action_noise=-0.1"], "algo.action_noise"),
+    (["env=pendulum_continuous", "algo=sac", "algo.kwargs=3"], "algo.kwargs"),
+    (["env=pendulum_continuous", "algo=sac", "+algo.kwargs.nope=1"], "algo.kwargs.nope"),
+    (["env=pendulum_continuous", "algo=sac", "+algo.kwargs.gamma=0.9"], "algo.kwargs.gamma"),
+    (["env=lunar", "algo=qrdqn", "+algo.kwargs.train_freq=4"], "algo.kwargs.train_freq"),
+    (["env=pendulum_continuous", "algo=dqn"], "algo"),
+    (["env=pendulum_continuous", "algo=ql"], "algo"),
+    (["env=lunar", "algo=sac"], "algo"),
+    (["env=lunar", "algo=qrdqn", "engine=fast"], "engine"),
+    (["env=pendulum_continuous", "algo=sac", "algo.policy=cnn"], "algo.policy"),
+    (["env=pendulum_continuous", "env.continuous=3"], "env.continuous"),
+    (["env=lunar_continuous", "algo=sac", "env.continuous=yes"], "env.continuous"),
 ]
 
 

@@ -46,8 +46,25 @@ def _stop_after(monkeypatch, episodes: int) -> None:
 def test_an_interrupted_deep_session_resumes_to_the_same_records(
     tmp_path, monkeypatch, env, engine
 ):
-    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")  # the interrupt reaches us, not a sys.exit
     args = ["run", f"env={env}", f"steps={STEPS[env]}", f"engine={engine}", *TINY]
+    _check_resume(tmp_path, monkeypatch, args)
+
+
+@pytest.mark.parametrize("algo", ["ctsac", "cttd3"])
+@pytest.mark.parametrize("env", ["lunar_continuous", "pendulum_continuous"])
+def test_an_interrupted_actor_critic_session_resumes_to_the_same_records(
+    tmp_path, monkeypatch, env, algo
+):
+    # SAC / TD3: an optimizer per network, SAC's entropy coefficient, TD3's delayed updates
+    # and its noise, all in the checkpoint
+    steps = STEPS[env.removesuffix("_continuous")]
+    args = ["run", f"env={env}", f"steps={steps}", *TINY, f"algo={algo}",
+            "algo.learning_starts=20", "algo.kwargs.train_freq=4"]  # fmt: skip
+    _check_resume(tmp_path, monkeypatch, args)
+
+
+def _check_resume(tmp_path, monkeypatch, args) -> None:
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")  # the interrupt reaches us, not a sys.exit
     cli.main([*args, f"out={tmp_path / 'whole'}"])  # no checkpoints at all
 
     cut = tmp_path / "cut"

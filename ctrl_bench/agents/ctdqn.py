@@ -1,9 +1,12 @@
-"""CT-DQN (thesis Section 5.3): stable-baselines3's DQN with tutor-aware exploration.
+"""CT-DQN (thesis Section 5.3) on stable-baselines3, and what every tutored off-policy
+session of the reference engine shares: the per-episode records, A.1's target copy at each
+episode end, and the checkpoints.
 
 During training each action follows eq. (5.10) with epsilon^c = 0: with probability omega the
-tutor's action g(x) on the raw observation, otherwise the usual epsilon-greedy choice of DQN.
-Plain DQN is this class with omega = 0 (the tutor is then never called), so both run the same
-code. ``predict`` is DQN's own: the tutor never acts in evaluation (``deterministic=True``).
+tutor's action g(x) on the raw observation, otherwise the usual epsilon-greedy choice of DQN
+(:mod:`ctrl_bench.agents.tutored`, the mixin that SAC, TD3 and QR-DQN share). Plain DQN is this
+class with omega = 0 (the tutor is then never called), so both run the same code. ``predict``
+is DQN's own: the tutor never acts in evaluation (``deterministic=True``).
 """
 
 from __future__ import annotations
@@ -16,11 +19,12 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import polyak_update
 
 from ctrl_bench import records
-from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
+from ctrl_bench.agents.tutored import EpsilonGreedyTutoring
 
 
-class CTDQN(DQN):
-    """DQN whose exploration hands the action to a control tutor with probability omega.
+class CTDQN(EpsilonGreedyTutoring, DQN):
+    """DQN whose exploration hands the action to a control tutor with probability omega
+    (:class:`ctrl_bench.agents.tutored.TutoredExploration` on DQN).
 
     :param policy: as for :class:`stable_baselines3.DQN`
     :param env: as for :class:`stable_baselines3.DQN` (one environment)
@@ -29,44 +33,6 @@ class CTDQN(DQN):
     :param omega: probability of the tutor's action at a training step, eq. (5.10)
     :param kwargs: every other :class:`stable_baselines3.DQN` argument
     """
-
-    def __init__(
-        self,
-        policy,
-        env,
-        tutor: Callable[[np.ndarray], int] | None = None,
-        omega: float = 0.0,
-        **kwargs,
-    ):
-        if not 0.0 <= omega <= 1.0:
-            raise ValueError(f"omega={omega} must lie in [0, 1]")
-        if omega > 0.0 and tutor is None:
-            raise ValueError("omega > 0 needs a tutor")
-        self.tutor = tutor
-        self.omega = float(omega)
-        self.last_source = SRC_GREEDY  # who chose the last training action (tabular codes)
-        super().__init__(policy, env, **kwargs)
-        if self.n_envs != 1:
-            raise ValueError("CTDQN records who acted per step and supports one env only")
-
-    def _sample_action(self, learning_starts, action_noise=None, n_envs=1):
-        if self.num_timesteps < learning_starts:  # SB3's warm-up of random actions
-            self.last_source = SRC_RANDOM
-            return super()._sample_action(learning_starts, action_noise, n_envs)
-        obs = self._last_obs
-        # eq. (5.10) with epsilon^c = 0: the tutor with probability omega ...
-        # SB3 draws its exploration from numpy's global RNG, seeded by its seed; so do we.
-        if self.omega > 0.0 and np.random.rand() < self.omega:  # noqa: NPY002
-            action = np.array([int(self.tutor(obs[0]))])
-            self.last_source = SRC_TUTOR
-        # ... else DQN's epsilon-greedy, as DQN.predict does it
-        elif np.random.rand() < self.exploration_rate:  # noqa: NPY002
-            action = np.array([self.action_space.sample()])
-            self.last_source = SRC_RANDOM
-        else:
-            action, _ = self.policy.predict(obs, deterministic=True)
-            self.last_source = SRC_GREEDY
-        return action, action
 
 
 class EpisodeTargetUpdate(BaseCallback):
@@ -79,7 +45,12 @@ class EpisodeTargetUpdate(BaseCallback):
     def _on_step(self) -> bool:
         if self.locals["dones"][0]:
             m = self.model
-            polyak_update(m.q_net.parameters(), m.q_net_target.parameters(), 1.0)
+            online, target = (
+                (m.q_net, m.q_net_target)
+                if hasattr(m, "q_net")
+                else (m.quantile_net, m.quantile_net_target)
+            )  # fmt: skip - QR-DQN's
+            polyak_update(online.parameters(), target.parameters(), 1.0)
             polyak_update(m.batch_norm_stats, m.batch_norm_stats_target, 1.0)
         return True
 
@@ -123,8 +94,22 @@ class EpisodeRecorder(BaseCallback):
             self.on_episode(self.e, self)
         return self.e < self.episodes
 
+    def frame(self):
+        """The episodes recorded so far as the rows of ``episodes.csv`` (a pandas DataFrame:
+        return, length, goal, tutor_share, random_share, explore_share)."""
+        return records.episodes_frame(0, self.out[: self.e]).drop(columns="session")
+
 
 # --- checkpoints: resume a session mid-way with the records an uninterrupted run would give --
+
+
+ACTOR_CRITIC_OPTIMIZERS = ("actor.optimizer", "critic.optimizer", "ent_coef_optimizer")
+
+
+def _attr(obj, dotted: str):
+    for part in dotted.split("."):
+        obj = getattr(obj, part, None)
+    return obj
 
 
 def training_state(model: DQN, env) -> dict:
@@ -139,14 +124,22 @@ def training_state(model: DQN, env) -> dict:
 
     rb = model.replay_buffer
     buffer = {k: v for k, v in vars(rb).items() if isinstance(v, np.ndarray)}
+    if hasattr(model, "actor"):  # SAC / TD3: an optimizer per network, SAC's entropy coefficient
+        optimizers = {k: _attr(model, k) for k in ACTOR_CRITIC_OPTIMIZERS}
+        extra = {"optimizers": {k: o.state_dict() for k, o in optimizers.items() if o is not None}}
+        if getattr(model, "log_ent_coef", None) is not None:
+            extra["log_ent_coef"] = model.log_ent_coef.detach().clone()
+    else:  # DQN / QR-DQN
+        extra = {"optimizer": model.policy.optimizer.state_dict()}
     return {
         "policy": model.policy.state_dict(),
-        "optimizer": model.policy.optimizer.state_dict(),
+        **extra,
         "buffer": buffer,
         "buffer_pos": (rb.pos, rb.full),
         "counters": {
             k: getattr(model, k)
             for k in ("num_timesteps", "_n_calls", "_n_updates", "_episode_num")
+            if hasattr(model, k)  # _n_calls: DQN's family only
         },
         "rng": {
             "numpy": np.random.get_state(),  # noqa: NPY002
@@ -166,7 +159,13 @@ def restore_training_state(model: DQN, env, state: dict) -> None:
     import torch
 
     model.policy.load_state_dict(state["policy"])
-    model.policy.optimizer.load_state_dict(state["optimizer"])
+    if "optimizer" in state:
+        model.policy.optimizer.load_state_dict(state["optimizer"])
+    for k, v in state.get("optimizers", {}).items():
+        _attr(model, k).load_state_dict(v)
+    if "log_ent_coef" in state:
+        with torch.no_grad():
+            model.log_ent_coef.copy_(state["log_ent_coef"])
     rb = model.replay_buffer
     for k, v in state["buffer"].items():
         getattr(rb, k)[...] = v

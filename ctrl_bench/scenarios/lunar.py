@@ -66,6 +66,29 @@ class LunarTutor:
         return NOOP
 
 
+class ThrottleTutor(LunarTutor):
+    """The same v = -K chi on LunarLanderContinuous's two throttles: main = v_y / F and lateral
+    = v_x / F, each clipped to [-1, 1]. Gymnasium fires the main engine for main > 0 (at 50% to
+    100%) and a side engine for |lateral| > 0.5, lateral > 0 pushing the lander towards +x, so
+    the sign logic of the discrete mapping (5.4.3) carries over; both engines may fire at once.
+
+    :param K: 2 x 4 gain
+    :param T: sampling time of the model
+    :param m: mass of the model
+    :param F: the model's force per unit throttle
+    """
+
+    def __init__(self, K, T: float = 0.02, m: float = 10.0, F: float = 100.0):
+        super().__init__(K, T, m)
+        if not float(F) > 0.0:
+            raise ValueError(f"F={F} must be positive")
+        self.F = float(F)
+
+    def __call__(self, obs) -> np.ndarray:
+        vx, vy = self.control(obs)
+        return np.clip(np.array([vy, vx]) / self.F, -1.0, 1.0).astype(np.float32)
+
+
 class HeuristicTutor:
     """gymnasium's own lander controller (``lunar_lander.heuristic``, a hand-tuned PD law on the
     angle and the hover height) as a tutor: a stronger one than the thesis's, for the ladder of
@@ -103,9 +126,12 @@ class Lunar(Scenario):
     """The lunar lander: the deep agents' env, the goal condition, the greedy evaluation.
 
     :param goal_return: the goal condition of an episode: a return of at least this (3.3.2)
+    :param continuous: LunarLanderContinuous's two throttles (a Box, for SAC and TD3) instead of
+        the 4 discrete actions
     """
 
     goal_return: float = GOAL_RETURN
+    continuous: bool = False
 
     @property
     def deep(self) -> bool:
@@ -114,17 +140,20 @@ class Lunar(Scenario):
     @classmethod
     def from_config(cls, cfg: dict) -> Lunar:
         real(cfg, "env.goal_return")
+        continuous = cfg["env"].get("continuous", False)
+        if not isinstance(continuous, bool):
+            raise ConfigError("env.continuous", continuous, "true or false")
         tutor = TutorSpec.from_config(cfg.get("tutor"))
-        if tutor is not None and tutor.is_target(LunarTutor):
+        if tutor is not None and (tutor.is_target(LunarTutor) or tutor.is_target(ThrottleTutor)):
             real(cfg, "tutor.T", 0.0, lo_open=True)
             real(cfg, "tutor.m", 0.0, lo_open=True)
             K = get(cfg, "tutor.K")
             if not is_matrix(K, 2, 4):
                 raise ConfigError("tutor.K", K, "a 2 x 4 matrix of finite numbers [[...], [...]]")
-        return cls(goal_return=float(cfg["env"]["goal_return"]))
+        return cls(goal_return=float(cfg["env"]["goal_return"]), continuous=continuous)
 
     def make_deep_env(self, steps: int) -> LunarEnv:
-        return LunarEnv(steps, self.goal_return)
+        return LunarEnv(steps, self.goal_return, self.continuous)
 
     def evaluate(self, act, env, steps: int, seed: int):
         """One rollout of ``act``: k_s (the landing step), e_s and the trajectory (x, y, distance).
@@ -137,7 +166,8 @@ class Lunar(Scenario):
         traj[0, :2] = obs[0], obs[1]
         ret, k_s, k = 0.0, None, 0
         for k in range(1, steps + 1):
-            obs, r, terminated, truncated, info = env.step(int(act(obs)))
+            a = act(obs)
+            obs, r, terminated, truncated, info = env.step(a if self.continuous else int(a))
             ret += float(r)
             traj[k, :2] = obs[0], obs[1]
             if terminated or truncated:
@@ -157,6 +187,7 @@ class LunarEnv(ReplayableReset, GoalReturn):
     | | meaning |
     |---|---|
     | `Discrete(4)` | 0 none, 1 left orientation engine (pushes -x), 2 main engine, 3 right (+x) |
+    | `Box(-1, 1, (2,))` | ``continuous``: main throttle (fires above 0), lateral (beyond +-0.5) |
 
     ## Observation space
 
@@ -182,10 +213,12 @@ class LunarEnv(ReplayableReset, GoalReturn):
 
     :param steps: N, the step limit
     :param goal_return: the goal condition's return
+    :param continuous: gymnasium's ``Box(-1, 1, (2,))`` throttles (main, lateral) instead
     """
 
-    def __init__(self, steps: int, goal_return: float = GOAL_RETURN):
-        super().__init__(gym.make("LunarLander-v3", max_episode_steps=steps), float(goal_return))
+    def __init__(self, steps: int, goal_return: float = GOAL_RETURN, continuous: bool = False):
+        env = gym.make("LunarLander-v3", max_episode_steps=steps, continuous=bool(continuous))
+        super().__init__(env, float(goal_return))
 
     def step(self, action):
         obs, r, terminated, truncated, info = super().step(action)  # info["goal"] at the end

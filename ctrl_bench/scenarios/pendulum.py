@@ -348,6 +348,39 @@ class PolePlacementTutor:
         return int(tutor_index(x1, x2, self.K, self.actions))
 
 
+def linearised_model(dt: float = DT) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of Pendulum-v1's step linearised about the upright, x = (theta, theta_dot):
+    theta_dot' = theta_dot + dt (3 g / (2 l) theta + 3 / (m l^2) u), theta' = theta + dt theta_dot'
+    (gymnasium integrates the velocity first)."""
+    a, b = 3.0 * G / (2.0 * L), 3.0 / (M * L * L)
+    A = np.array([[1.0 + a * dt * dt, dt], [a * dt, 1.0]])
+    B = np.array([[b * dt * dt], [b * dt]])
+    return A, B
+
+
+class SaturatedFeedbackTutor:
+    """The pendulum's tutor on gymnasium's continuous torque: u = -K x saturated to |u| <= u_max
+    (Section 5.4.2's gain without the projection onto the 25 torques of 3.3.1).
+
+    :param K: state-feedback gain (2 values)
+    :param u_max: the torque limit
+    """
+
+    def __init__(self, K, u_max: float = MAX_TORQUE):
+        self.K = np.asarray(K, dtype=np.float64)
+        if self.K.shape != (2,):
+            raise ValueError(f"pendulum tutor gain K must have 2 entries, got {list(K)}")
+        if not float(u_max) > 0.0:
+            raise ValueError(f"u_max={u_max} must be positive")
+        self.u_max = float(u_max)
+        self.A, self.B = linearised_model()
+
+    def __call__(self, obs) -> np.ndarray:
+        x = np.asarray(PolePlacementTutor.state(obs), dtype=np.float64)
+        u = float(np.clip(-(self.K @ x), -self.u_max, self.u_max))
+        return np.array([u], dtype=np.float32)
+
+
 # --- the scenario -------------------------------------------------------------------------------
 
 PENDULUM_KEYS = ("reward", "prize", "prize_radius", "goal_radius", "goal_window", "x0", "x_max",
@@ -373,6 +406,8 @@ class Pendulum(Scenario):
         by both engines) instead of x0 (the greedy rollout still starts at x0)
     :param prize_norm: "state" (the prize while ||x|| < prize_radius) or "angle" (|theta|)
     :param discretisation: "nearest" (a state's nearest grid point) or "interval"
+    :param continuous: the deep env takes gymnasium's own continuous torque (a Box, for SAC and
+        TD3) instead of an index into the 25 torques; no tabular view then
     """
 
     reward: str = "prize"
@@ -385,6 +420,7 @@ class Pendulum(Scenario):
     x0_random: bool = False
     prize_norm: str = "state"
     discretisation: str = "nearest"
+    continuous: bool = False
 
     mpql = True
 
@@ -400,11 +436,13 @@ class Pendulum(Scenario):
 
     @property
     def tabular(self) -> bool:
-        return True
+        return not self.continuous
 
     @property
     def deep(self) -> bool:
         return True
+
+    tabular_hint = " (tabular agents: env=pendulum, the discrete torques)"
 
     @classmethod
     def from_config(cls, cfg: dict) -> Pendulum:
@@ -428,9 +466,12 @@ class Pendulum(Scenario):
                 raise ConfigError("tutor.K", K, "a list of 2 finite numbers")
         if cfg["algo"]["name"] == "mpql" and cfg["env"]["reward"] != "gym":
             raise ConfigError("env.reward", cfg["env"]["reward"], "algo=mpql needs gym, eq. (3.9)")
+        continuous = cfg["env"].get("continuous", False)
+        if not isinstance(continuous, bool):
+            raise ConfigError("env.continuous", continuous, "true or false")
         env = {k: cfg["env"][k] for k in PENDULUM_KEYS}
         env["x0"] = tuple(float(v) for v in env["x0"])
-        return cls(**env)
+        return cls(**env, continuous=continuous)
 
     def check_agent(self, cfg: dict) -> None:
         """A random start is the tabular engines' (the deep env's episodes and its greedy
@@ -579,6 +620,7 @@ class PendulumDeepEnv(ReplayableReset, gym.Wrapper):
     | | shape | meaning |
     |---|---|---|
     | `Discrete(25)` | | index into the 25 torques of Section 3.3.1, [-2, 2] N m |
+    | `Box(-2, 2)` | (1,) | the torque itself (``continuous``: gymnasium's own space) |
 
     ## Observation space
 
@@ -607,7 +649,10 @@ class PendulumDeepEnv(ReplayableReset, gym.Wrapper):
     def __init__(self, scenario: Pendulum, steps: int):
         super().__init__(gym.make("Pendulum-v1", max_episode_steps=steps))
         self.scenario, self.steps = scenario, int(steps)
-        self.action_space = gym.spaces.Discrete(action_grid().size)
+        if scenario.continuous:  # gymnasium's own Box([-2], [2]) torque
+            self.action_space = self.env.action_space
+        else:
+            self.action_space = gym.spaces.Discrete(action_grid().size)
         self._actions = action_grid()
         self._p = scenario.params(PolePlacementTutor([0.0, 0.0], self._actions))
 
@@ -628,7 +673,11 @@ class PendulumDeepEnv(ReplayableReset, gym.Wrapper):
         return base._get_obs(), {}
 
     def step(self, action):
-        u = float(self._actions[int(action)])
+        if self.scenario.continuous:
+            u = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -MAX_TORQUE,
+                              MAX_TORQUE))  # fmt: skip
+        else:
+            u = float(self._actions[int(action)])
         obs, _, terminated, truncated, info = self.env.step(np.array([u], dtype=np.float64))
         x_prev, self.x = self.x, self._x()
         p, sc = self._p, self.scenario

@@ -1,0 +1,6 @@
+# CT-QR-DQN: QR-DQN whose exploration takes the tutor's action with probability omega
+# (top-level key), eq. (5.10); otherwise epsilon-greedy. As algo=qrdqn else.
+defaults:
+  - qrdqn
+  - _self_
+name: ctqrdqn

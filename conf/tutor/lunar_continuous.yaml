@@ -1,0 +1,9 @@
+# The lander's tutor (5.17)-(5.19) on the continuous throttles: v = -K chi, main = v_y / F,
+# lateral = v_x / F, each clipped to [-1, 1] (the main engine fires above 0, a side one beyond
+# +-0.5: gymnasium's rule). The thesis maps v to one thruster only; F is ours.
+_target_: ctrl_bench.scenarios.lunar.ThrottleTutor
+name: lunar_throttle
+K: [[470.0, 474.7, 0.0, 0.0], [0.0, 0.0, 470.0, 474.7]]   # (5.19)
+T: 0.02
+m: 10.0
+F: 100.0               # ours: force of the model per unit throttle (v is a few hundred near the pad)
