@@ -1,11 +1,14 @@
-"""Benchmark: training steps per second of CT-DQN against stock stable-baselines3 DQN.
+"""Benchmark: the tutored-exploration overhead, training steps per second of CT-DQN against
+stock stable-baselines3 DQN and of CT-SAC against stock SAC.
 
-    python bench/bench_ctdqn.py [--repeats 5] [--steps 2000]
+    python bench/bench_ctdqn.py [--repeats 5] [--steps 2000] [--sac-steps 1000] [--algo all]
 
-The same settings for all (deep pendulum, Appendix A.1: hidden 128 and 64, batch 64 at every
-step, lr 1e-3, gamma 0.99, epsilon 0.02; a 1e5 replay buffer to keep memory small), one torch
-thread, the same seed; stock DQN, CT-DQN with omega = 0 and with omega = 0.05 are built and
-trained in turn, several repeats; medians of steps per second and the overhead against DQN.
+DQN: the deep pendulum, Appendix A.1 (hidden 128 and 64, batch 64 at every step, lr 1e-3,
+gamma 0.99, epsilon 0.02; a 1e5 replay buffer to keep memory small). SAC: the pendulum with its
+continuous torque, rl-baselines3-zoo's Pendulum-v1 settings (lr 1e-3, else SB3's defaults:
+[256, 256], batch 256, a gradient step every env step; warm-up 100 steps). One torch thread, the
+same seed; the stock class, the tutored one with omega = 0 and with omega = 0.05 are built and
+trained in turn within each repeat; medians of steps per second and the overhead against stock.
 """
 
 from __future__ import annotations
@@ -15,9 +18,10 @@ import statistics
 import time
 
 import torch
-from stable_baselines3 import DQN
+from stable_baselines3 import DQN, SAC
 
 from ctrl_bench.agents.ctdqn import CTDQN
+from ctrl_bench.agents.tutored import CTSAC
 from ctrl_bench.scenarios import pendulum as pend
 
 KW = dict(
@@ -38,15 +42,38 @@ KW = dict(
 )
 
 
+SAC_KW = dict(learning_rate=1e-3, learning_starts=100, buffer_size=100_000, device="cpu",
+              seed=0, verbose=0)  # fmt: skip
+KINDS = {
+    "dqn": {
+        "dqn": "stock SB3 DQN",
+        "ctdqn0": "CT-DQN, omega = 0",
+        "ctdqn5": "CT-DQN, omega = 0.05",
+    },
+    "sac": {
+        "sac": "stock SB3 SAC",
+        "ctsac0": "CT-SAC, omega = 0",
+        "ctsac5": "CT-SAC, omega = 0.05",
+    },
+}
+
+
 def sps(kind: str, steps: int) -> float:
-    sc = pend.Pendulum(reward="gym")
-    env = sc.make_deep_env(400)
-    if kind == "dqn":
-        model = DQN("MlpPolicy", env, **KW)
+    omega = 0.0 if kind.endswith("0") else 0.05
+    if kind.startswith(("dqn", "ctdqn")):
+        env = pend.Pendulum(reward="gym").make_deep_env(400)
+        if kind == "dqn":
+            model = DQN("MlpPolicy", env, **KW)
+        else:
+            tutor = pend.PolePlacementTutor([5.83, 1.83])
+            model = CTDQN("MlpPolicy", env, tutor=tutor, omega=omega, **KW)
     else:
-        omega = 0.0 if kind == "ctdqn0" else 0.05
-        tutor = pend.PolePlacementTutor([5.83, 1.83])
-        model = CTDQN("MlpPolicy", env, tutor=tutor, omega=omega, **KW)
+        env = pend.Pendulum(reward="gym", continuous=True).make_deep_env(400)
+        if kind == "sac":
+            model = SAC("MlpPolicy", env, **SAC_KW)
+        else:
+            tutor = pend.SaturatedFeedbackTutor([5.83, 1.83])
+            model = CTSAC("MlpPolicy", env, tutor=tutor, omega=omega, **SAC_KW)
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps)
     return steps / (time.perf_counter() - t0)
@@ -55,27 +82,27 @@ def sps(kind: str, steps: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--steps", type=int, default=2000, help="DQN's training steps a run")
+    ap.add_argument("--sac-steps", type=int, default=1000, help="SAC's training steps a run")
+    ap.add_argument("--algo", choices=["dqn", "sac", "all"], default="all")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    kinds = {
-        "dqn": "stock SB3 DQN",
-        "ctdqn0": "CT-DQN, omega = 0",
-        "ctdqn5": "CT-DQN, omega = 0.05",
-    }
-    runs = {k: [] for k in kinds}
-    sps("dqn", 200)  # warm up torch
-    for _ in range(args.repeats):
-        for k in kinds:
-            runs[k].append(sps(k, args.steps))
-    med = {k: statistics.median(v) for k, v in runs.items()}
-    print(f"training steps/s, deep pendulum, one thread, median of {args.repeats} x {args.steps}:")
-    for k, label in kinds.items():
-        over = 100 * (1 - med[k] / med["dqn"])
-        note = "" if k == "dqn" else f"   overhead {over:+.1f}%"
-        print(
-            f"  {label:22s} {med[k]:8.0f}{note}   (runs: {', '.join(f'{x:.0f}' for x in runs[k])})"
-        )
+    for algo in ("dqn", "sac") if args.algo == "all" else (args.algo,):
+        kinds = KINDS[algo]
+        steps = args.steps if algo == "dqn" else args.sac_steps
+        runs = {k: [] for k in kinds}
+        sps(algo, 200)  # warm up torch
+        for _ in range(args.repeats):
+            for k in kinds:
+                runs[k].append(sps(k, steps))
+        med = {k: statistics.median(v) for k, v in runs.items()}
+        where = "deep pendulum" if algo == "dqn" else "pendulum, continuous torque"
+        print(f"training steps/s, {where}, one thread, median of {args.repeats} x {steps}:")
+        for k, label in kinds.items():
+            over = 100 * (1 - med[k] / med[algo])
+            note = "" if k == algo else f"   overhead {over:+.1f}%"
+            runs_text = ", ".join(f"{x:.0f}" for x in runs[k])
+            print(f"  {label:22s} {med[k]:8.0f}{note}   (runs: {runs_text})")
 
 
 if __name__ == "__main__":
