@@ -47,6 +47,7 @@ tables: install
 	bash results/build_herding.sh
 	bash results/build_carracing.sh
 	bash results/build_beyond.sh
+	bash results/build_tutor_quality.sh
 	bash results/build_epidemic.sh
 	bash results/build_calibration.sh
 	$(BIN)/python results/statistics_coverage.py --output results/statistics/coverage.md
