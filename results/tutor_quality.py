@@ -128,7 +128,8 @@ def verdict(alone: pd.DataFrame, sessions: dict, metric: str) -> tuple[str, str]
     else:
         v = "not settled"
     p_text = "N.A." if p is None else f"{p:.3f}"
-    return v, f"Spearman rho {rho:+.2f}; best tutor's CT-DQN minus worst's {diff:+.1f}, p = {p_text}"
+    why = f"Spearman rho {rho:+.2f}; best tutor's CT-DQN minus worst's {diff:+.1f}, p = {p_text}"
+    return v, why
 
 
 def figure(table: pd.DataFrame, alone: pd.DataFrame, output: Path) -> None:
