@@ -127,7 +127,7 @@ def test_the_throttle_tutor_stabilises_its_model_inside_the_throttle_box():
     # falling fast above the pad: the main engine; drifting right of it: pushed back left (-x)
     main, lateral = tutor(np.array([0.0, 0.1, 0.0, -1.0, 0, 0, 0, 0], np.float32))
     assert main > 0 and lateral == 0
-    main, lateral = tutor(np.array([0.5, 1.0, 0.2, 0.0, 0, 0, 0, 0], np.float32))
+    main, lateral = tutor(np.array([1.0, 1.0, 0.5, 0.0, 0, 0, 0, 0], np.float32))
     assert lateral < -0.5 and main < 0  # high up, not falling: no main engine
     env = lunar.Lunar(continuous=True).make_deep_env(50)
     assert env.action_space.contains(tutor(env.reset(seed=0)[0]))

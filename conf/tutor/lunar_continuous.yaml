@@ -6,4 +6,4 @@ name: lunar_throttle
 K: [[470.0, 474.7, 0.0, 0.0], [0.0, 0.0, 470.0, 474.7]]   # (5.19)
 T: 0.02
 m: 10.0
-F: 100.0               # ours: force of the model per unit throttle (v is a few hundred near the pad)
+F: 1000.0              # ours: the model's force per unit throttle; of 30, 100, 300, 600, 1000, 3000 the one whose tutor alone returns most (100 episodes: -69; F = 100: -402)

@@ -78,7 +78,7 @@ class ThrottleTutor(LunarTutor):
     :param F: the model's force per unit throttle
     """
 
-    def __init__(self, K, T: float = 0.02, m: float = 10.0, F: float = 100.0):
+    def __init__(self, K, T: float = 0.02, m: float = 10.0, F: float = 1000.0):
         super().__init__(K, T, m)
         if not float(F) > 0.0:
             raise ValueError(f"F={F} must be positive")
