@@ -31,6 +31,7 @@ from ctrl_bench.results import (
     read_trajectories,
     row_key,
     row_label,
+    row_order,
 )
 
 WINDOW = 100  # moving average over the last 100 episodes (trailing window), as in the captions
@@ -380,7 +381,48 @@ def fig_5_5(runs, ax):
     )
 
 
+def study_axes(runs, rows: list[str], title: str, ax, band: str = "std") -> None:
+    """Return per episode of each row (labels ``rows``, in that order) of a study of any env:
+    per session a trailing moving average over max(1, E // 20) episodes, then mean and the
+    band across sessions (the sessions of pooled runs kept apart)."""
+    groups: dict = {}
+    for run in runs:
+        groups.setdefault(row_label(row_key(run.config)), []).append(run)
+    n_episodes = max(int(r.episodes["episode"].max()) for r in runs)
+    window = max(1, n_episodes // 20)
+    for label in rows:
+        frames = []
+        for i, run in enumerate(groups.get(label, [])):
+            ep = run.episodes[["session", "episode", "return"]].copy()
+            ep["session"] = [f"{i}/{int(s)}" for s in ep["session"]]
+            frames.append(ep)
+        if frames:
+            _curve(ax, smoothed(pd.concat(frames, ignore_index=True), "return", window, band),
+                   1.0, label, band)  # fmt: skip
+    ax.set_xlabel("episode")
+    ax.set_ylabel("J_e (return per episode)")
+    ax.set_title(
+        f"{title}: return per episode\nmoving average of {window} episodes (trailing), "
+        f"{BAND_TITLES[band]} across sessions",
+        fontsize=10,
+    )
+    ax.legend(fontsize=8)
+
+
+def fig_study(runs, ax, band="std"):
+    """``ctrl-bench plot study``: :func:`study_axes` of every row under --runs, one env."""
+    if not runs:
+        raise TableError("no runs")
+    envs = {(r.config["env"]["name"], r.config["env"].get("id")) for r in runs}
+    if len(envs) > 1:
+        raise TableError(f"runs of {len(envs)} envs: a study figure is of one env")
+    name, env_id = envs.pop()
+    keys = sorted({row_key(r.config) for r in runs}, key=row_order)
+    study_axes(runs, [row_label(k) for k in keys], env_id or name, ax, band)
+
+
 FIGURES = {
+    "study": fig_study,
     "4.1": fig_4_1,
     "4.2": fig_4_2,
     "5.2": fig_5_2,
@@ -395,7 +437,8 @@ FIGURES = {
     "5.12": fig_5_12,
 }
 NEEDS_NO_RUNS = ("5.9",)
-BAND_FIGURES = ("4.1", "5.6", "5.7", "5.8", "5.10", "5.12")  # learning curves: take ``band``
+# learning curves: take ``band``
+BAND_FIGURES = ("4.1", "5.6", "5.7", "5.8", "5.10", "5.12", "study")
 
 
 def render(figure: str, root: Path, output: Path | None = None, band: str = "std") -> Path:

@@ -24,8 +24,6 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import pandas as pd
-
 from ctrl_bench import __version__, plots, tables
 from ctrl_bench.io import atomic_write
 from ctrl_bench.results import (
@@ -177,33 +175,10 @@ def study_figure(runs: list[Run], rows: list[str], title: str) -> bytes:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
-    groups: dict = {}
-    for run in runs:
-        groups.setdefault(row_label(row_key(run.config)), []).append(run)
-    n_episodes = max(int(r.episodes["episode"].max()) for r in runs)
-    window = max(1, n_episodes // 20)
     fig = Figure(figsize=(7, 4))
     ax = fig.subplots()
-    for label in rows:
-        frames = []
-        for i, run in enumerate(groups.get(label, [])):  # sessions of pooled runs kept apart
-            ep = run.episodes[["session", "episode", "return"]].copy()
-            ep["session"] = [f"{i}/{int(s)}" for s in ep["session"]]
-            frames.append(ep)
-        if not frames:
-            continue
-        s = plots.smoothed(pd.concat(frames, ignore_index=True), "return", window)
-        mean, std = s["mean"].to_numpy(), s["std"].to_numpy()
-        plots._band(ax, s.index.to_numpy(), mean, mean - std, mean + std, label)
-    ax.set_xlabel("episode")
-    ax.set_ylabel("J_e (return per episode)")
-    ax.set_title(
-        f"{title}: return per episode\nmoving average of {window} episodes (trailing), "
-        "mean ± std across sessions",
-        fontsize=10,
-    )
+    plots.study_axes(runs, rows, title, ax)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120, metadata={"Software": None})

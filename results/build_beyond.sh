@@ -9,3 +9,19 @@ for study in cartpole mountaincar; do
   $BIN/ctrl-bench table study --runs $runs --output results/beyond/$study/table.md
   $BIN/ctrl-bench table study --runs $runs --format csv --output results/beyond/$study/table.csv
 done
+# continuous control (results/reproduce_continuous.sh): every row against SAC, and against TD3
+for study in pendulum lunar; do
+  runs=results/beyond/continuous/$study/runs
+  [ -d "$runs" ] || continue
+  for base in sac td3; do
+    $BIN/ctrl-bench table study --runs $runs --baseline $base \
+      --output results/beyond/continuous/$study/table_$base.md
+    $BIN/ctrl-bench table study --runs $runs --baseline $base --format csv \
+      --output results/beyond/continuous/$study/table_$base.csv
+  done
+done
+for study in pendulum lunar; do
+  runs=results/beyond/continuous/$study/runs
+  [ -d "$runs" ] || continue
+  $BIN/ctrl-bench plot study --runs $runs --output results/beyond/continuous/$study/returns.png
+done

@@ -143,6 +143,28 @@ def test_paper_values_cover_tables_5_1_to_5_4():
     assert (row["mean"].iloc[0], row["std"].iloc[0]) == (2028, 241)
 
 
+def test_a_study_figure_of_any_env(runs, tmp_path):
+    import matplotlib.pyplot as plt
+
+    from ctrl_bench import plots
+    from ctrl_bench.results import find_runs
+
+    out = plots.render("study", runs, tmp_path / "s.png")
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    fig, ax = plt.subplots()
+    plots.fig_study(find_runs(runs), ax)
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert labels[:2] == ["QL", "CTQL"]  # every row, in the tables' order
+    plt.close(fig)
+    other = _fake_run(tmp_path / "mixed", "lunar", "dqn", 0.0, [[1.0]], [[0]], [None])
+    cfg = yaml.safe_load((other / "config.yaml").read_text())
+    cfg["env"]["name"] = "lunar"
+    (other / "config.yaml").write_text(yaml.safe_dump(cfg))
+    _fake_run(tmp_path / "mixed", "pend", "ql", 0.0, [[1.0]], [[0]], [None])
+    with pytest.raises(TableError, match="envs"):
+        plots.render("study", tmp_path / "mixed", tmp_path / "m.png")
+
+
 def test_figure_5_9_needs_no_runs(tmp_path):
     from ctrl_bench import plots
 
