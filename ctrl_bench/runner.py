@@ -1400,6 +1400,7 @@ def package_versions() -> dict:
         "hydra-core",
         "torch",
         "stable-baselines3",
+        "sb3-contrib",
     ]
     out = {"python": platform.python_version()}
     for n in names:
