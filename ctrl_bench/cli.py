@@ -44,8 +44,28 @@ APPENDABLE = (
     "tutor.",
     "env.kwargs.",
     "algo.kwargs.",
-    "env.sac.",
-    "env.td3.",
+    # the keys conf/algo/sac.yaml and td3.yaml read from an env's block with oc.select
+    *(
+        f"env.{a}.{k}"
+        for a in ("sac", "td3")
+        for k in (
+            "net_arch",
+            "learning_rate",
+            "gamma",
+            "buffer_size",
+            "batch_size",
+            "learning_starts",
+            "snapshot_episode",
+            "tau",
+            "train_freq",
+            "gradient_steps",
+        )
+    ),
+    "env.sac.ent_coef",
+    *(
+        f"env.td3.{k}"
+        for k in ("action_noise", "policy_delay", "target_policy_noise", "target_noise_clip")
+    ),
 )  # "x.": any key under x
 # Hydra flags that take a value (so the value is not read as an override).
 _HYDRA_VALUE_FLAGS = {

@@ -69,7 +69,40 @@ def _tutor(cfg: dict, sc):
     tutor = sc.make_tutor(spec)
     if check is not None:
         check(tutor, cfg)
+    if algo in DEEP_ALGOS or (algo == "tutor" and not sc.tabular and sc.deep):
+        _check_tutor_action(sc, tutor, cfg)
     return spec
+
+
+def _check_tutor_action(sc, tutor, cfg: dict) -> None:
+    """The tutor's action on a reset observation of the deep env must be one of its action
+    space: an int of a Discrete one, a vector of floats of a Box one's size (clipped to it
+    later), so that a tutor of the other view (an index on torques, a torque on indices) is
+    refused before any work."""
+    import numpy as np
+
+    env = sc.make_deep_env(min(int(cfg["steps"]), 5))
+    try:
+        obs, _ = env.reset(seed=0)
+        action = tutor(obs)
+        space = env.action_space
+    finally:
+        env.close()
+    a = np.asarray(action)
+    if hasattr(space, "n"):
+        ok = a.shape in ((), (1,)) and np.issubdtype(a.dtype, np.integer)
+        ok = ok and 0 <= int(a.reshape(-1)[0]) < int(space.n)
+        want = f"an int in [0, {int(space.n)}) (the env's {space})"
+    else:
+        ok = np.issubdtype(a.dtype, np.floating) and a.size == int(np.prod(space.shape))
+        ok = ok and bool(np.isfinite(a).all())
+        want = f"a vector of {int(np.prod(space.shape))} floats (the env's {space})"
+    if not ok:
+        raise ConfigError(
+            "tutor._target_", cfg["tutor"]["_target_"],
+            f"its action on a reset observation is {action!r}, not {want}: a tutor of this "
+            f"env's action space (conf/tutor/{cfg['env']['name']}.yaml)",
+        )  # fmt: skip
 
 
 def _agents(sc) -> str:
@@ -202,6 +235,13 @@ def _validate_deep(cfg: dict) -> None:
     kwargs = cfg["algo"].get("kwargs", {})
     if not isinstance(kwargs, dict):
         raise ConfigError("algo.kwargs", kwargs, "a mapping of the algorithm's other arguments")
+    if kwargs and cfg["engine"] == "fast" and algo in FAST_ALGOS:
+        raise ConfigError(
+            "algo.kwargs",
+            kwargs,
+            "{} on the fast deep engine (it trains as A.1 says); the "
+            "other arguments of stable-baselines3's DQN need engine=gym",
+        )
     if kwargs:
         _check_kwargs(algo, kwargs)
     integer(cfg, "algo.buffer_size", 1)
@@ -230,29 +270,53 @@ def _validate_deep(cfg: dict) -> None:
 SET_BY_RUNNER = {"self", "policy", "env", "tutor", "omega", "learning_rate", "buffer_size",
                  "learning_starts", "batch_size", "gamma", "seed", "device", "verbose",
                  "action_noise", "_init_setup_model"}  # fmt: skip
-SET_FOR_Q_LEARNERS = {"train_freq", "gradient_steps", "target_update_interval",
-                      "exploration_initial_eps", "exploration_final_eps"}  # fmt: skip
+SET_FOR_Q_LEARNERS = {"train_freq", "gradient_steps", "target_update_interval", "tau",
+                      "exploration_initial_eps", "exploration_final_eps",
+                      "exploration_fraction"}  # fmt: skip  # A.1: per-episode copy, constant eps
+# arguments that would break what a run records or where it writes: state-dependent noise (its
+# warm-up acts by the policy, a resume redraws its matrix), another buffer class (the
+# checkpoints), a tensorboard folder outside the run directory
+REFUSED = {"use_sde", "use_sde_at_warmup", "sde_sample_freq", "replay_buffer_class",
+           "replay_buffer_kwargs", "tensorboard_log", "stats_window_size"}  # fmt: skip
 
 
 def _check_kwargs(algo: str, kwargs: dict) -> None:
-    """Refuse an ``algo.kwargs`` entry the algorithm's class has no argument for, or one that
-    the runner sets itself."""
+    """Refuse an ``algo.kwargs`` entry the algorithm's class has no argument for, one that the
+    runner sets itself or that would break the records, and a value of the wrong kind."""
     import inspect
 
     from ctrl_bench.agents import tutored
 
     cls = tutored.ALGORITHMS[algo.removeprefix("ct")]
-    allowed = set(inspect.signature(cls.__init__).parameters) - SET_BY_RUNNER
+    params = inspect.signature(cls.__init__).parameters
+    allowed = set(params) - SET_BY_RUNNER - REFUSED
     if algo in DISCRETE_DEEP:
         allowed -= SET_FOR_Q_LEARNERS
-    for key in kwargs:
+    for key, value in kwargs.items():
         if key not in allowed:
             raise ConfigError(
-                f"algo.kwargs.{key}",
-                kwargs[key],
-                f"an argument of {cls.__name__} that "
-                f"ctrl-bench does not set itself: {', '.join(sorted(allowed))}",
-            )
+                f"algo.kwargs.{key}", value, f"an argument of {cls.__name__} that ctrl-bench "
+                f"does not set itself: {', '.join(sorted(allowed))}"
+            )  # fmt: skip
+        default = params[key].default
+        if key == "train_freq":
+            ok = (is_int(value) and value >= 1) or (
+                isinstance(value, (list, tuple)) and len(value) == 2 and is_int(value[0])
+                and value[0] >= 1 and value[1] in ("step", "episode")
+            )  # fmt: skip
+            what = "a number of steps, or [n, step] / [n, episode]"
+        elif key == "policy_kwargs":
+            ok = isinstance(value, dict) and "net_arch" not in value
+            what = "a mapping of the policy's arguments but net_arch (that is algo.net_arch)"
+        elif isinstance(default, bool):
+            ok, what = isinstance(value, bool), "true or false"
+        elif isinstance(default, (int, float)):
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+            what = f"a number, as its default {default}"
+        else:
+            continue  # ent_coef ("auto", "auto_0.1" or a number), target_entropy, ...: SB3's
+        if not ok:
+            raise ConfigError(f"algo.kwargs.{key}", value, what)
 
 
 def _mpql_design(cfg: dict, sc) -> Design:

@@ -295,6 +295,7 @@ def build_model(a: DeepAgent, env, tutor, seed: int):
                 "net_arch": [],
                 # the fused CPU Adam: a quarter of the default's time on this network, same maths
                 "optimizer_kwargs": {"fused": True},
+                **{k: v for k, v in policy_kwargs.items() if k != "net_arch"},  # n_quantiles
             }
         cls = CTDQN if a.name in ("dqn", "ctdqn") else tutored.CTQRDQN
         return cls(

@@ -42,6 +42,8 @@ LADDER = {  # tutor.name -> its label, worst first (by design; the table sorts b
 }
 METRICS = [("J_avg", "J_avg", 1), ("E_t", "E_t", 0), ("J_avg_t", "J_avg,t", 1),
            ("J_greedy", "J^pi_g", 1)]  # fmt: skip
+SHORT = {"lunar_vertical_0.25": "K_y x 0.25", "lunar_vertical_0.5": "K_y x 0.5",
+         "lunar_state_feedback": "thesis", "lunar_heuristic": "heuristic"}  # fmt: skip
 GAINS = ["J_avg", "J_greedy"]  # the figure's and the verdict's metrics (higher is better)
 ALPHA = 0.05
 
@@ -78,9 +80,10 @@ def collect() -> tuple[pd.DataFrame, dict[str, pd.DataFrame], pd.DataFrame]:
     alone = pd.DataFrame(alone).set_index("tutor")
     if set(LADDER) - set(alone.index):
         raise SystemExit(f"tutor_quality: no tutor-alone runs for {set(LADDER) - set(alone.index)}")
+    used = [r for rs in rows.values() for r in rs] + find_runs(DIR / "runs" / "alone")
     prov = pd.DataFrame(
-        [{"run": str(r.path.relative_to(ROOT)), "commit": _commit(r.path)} for r in learners]
-    )
+        [{"run": str(r.path.relative_to(ROOT)), "commit": _commit(r.path)} for r in used]
+    ).sort_values("run")
     return alone.loc[list(LADDER)], sessions, prov
 
 
@@ -147,9 +150,9 @@ def figure(table: pd.DataFrame, alone: pd.DataFrame, output: Path) -> None:
         y = t["gain"].to_numpy(float)
         yerr = np.vstack([y - t["gain_ci_low"].to_numpy(float), t["gain_ci_high"] - y])
         ax.errorbar(x, y, xerr=xerr, yerr=yerr, fmt="o", capsize=4)
-        for name, xi, yi in zip(t.index, x, y, strict=True):
-            ax.annotate(LADDER[name], (xi, yi), textcoords="offset points", xytext=(5, 5),
-                        fontsize=7)  # fmt: skip
+        for i, (name, xi, yi) in enumerate(zip(t.index, x, y, strict=True)):
+            ax.annotate(SHORT[name], (xi, yi), textcoords="offset points",
+                        xytext=(6, 8 if i % 2 else -14), fontsize=8)  # fmt: skip
         ax.axhline(0.0, color="grey", lw=0.8)
         ax.set_xlabel("the tutor's own mean return (100 episodes, 95% CI)")
         ax.set_ylabel(f"CT-DQN's {heads[metric]} minus DQN's (Welch 95% CI)")
@@ -172,9 +175,11 @@ def render(output: Path) -> str:
         "trained by `bash results/reproduce_tutor_quality.sh`. CT-DQN, omega = 0.05, S = 3, "
         "E = 1000, N = 1000, seed 0, on the fast deep engine; DQN and the thesis's tutor are "
         "Table 5.7's fast-engine rows. The tutor's return: the tutor alone, 100 episodes, root "
-        "seed 0. Gains are CT-DQN's mean minus DQN's, with Welch's 95% interval and p.",
+        "seed 0 (goal alone: its share of episodes with a return of at least 200). Learning "
+        "metrics and J^pi_g: mean ± std across sessions, (n/S) where some sessions lack one. "
+        "Gains are CT-DQN's mean minus DQN's, with Welch's 95% interval and p.",
         "",
-        "| tutor | its own return (95% CI) | lands alone | "
+        "| tutor | its own return (95% CI) | goal alone | "
         + " | ".join(h for _, h, _ in METRICS)
         + " | gain J_avg [95% CI], p | gain J^pi_g [95% CI], p |",
         "|---|---|---|" + "---|" * len(METRICS) + "---|---|",

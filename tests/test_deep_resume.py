@@ -50,16 +50,30 @@ def test_an_interrupted_deep_session_resumes_to_the_same_records(
     _check_resume(tmp_path, monkeypatch, args)
 
 
-@pytest.mark.parametrize("algo", ["ctsac", "cttd3"])
-@pytest.mark.parametrize("env", ["lunar_continuous", "pendulum_continuous"])
-def test_an_interrupted_actor_critic_session_resumes_to_the_same_records(
+@pytest.mark.parametrize(
+    "env,algo",
+    [
+        ("pendulum_continuous", "ctsac"),
+        ("lunar_continuous", "ctsac"),
+        ("pendulum_continuous", "cttd3"),
+        ("lunar_continuous", "cttd3"),
+        ("lunar", "ctqrdqn"),
+    ],
+)
+def test_an_interrupted_session_of_the_other_algos_resumes_to_the_same_records(
     tmp_path, monkeypatch, env, algo
 ):
     # SAC / TD3: an optimizer per network, SAC's entropy coefficient, TD3's delayed updates
-    # and its noise, all in the checkpoint
+    # and its noise. On the pendulum a train_freq of 3 steps, which its 50-step episodes do not
+    # divide: rollouts straddle episode ends, and a checkpoint waits for one that does not (the
+    # end of episode 3); on the lander rollouts of one episode (zoo's TD3 setting)
     steps = STEPS[env.removesuffix("_continuous")]
-    args = ["run", f"env={env}", f"steps={steps}", *TINY, f"algo={algo}",
-            "algo.learning_starts=20", "algo.kwargs.train_freq=4"]  # fmt: skip
+    args = ["run", f"env={env}", f"steps={steps}", *TINY, f"algo={algo}", "engine=gym"]
+    if algo == "ctqrdqn":
+        args += ["algo.kwargs.policy_kwargs.n_quantiles=5"]
+    else:
+        freq = "3" if env == "pendulum_continuous" else "[1,episode]"
+        args += ["algo.learning_starts=20", f"algo.kwargs.train_freq={freq}"]
     _check_resume(tmp_path, monkeypatch, args)
 
 
@@ -74,11 +88,11 @@ def _check_resume(tmp_path, monkeypatch, args) -> None:
         with pytest.raises(_Interrupt):
             cli.main(resumable)
     state = checkpoints.load_state(cut / "sessions" / "session_0000.ckpt")
-    assert state["e"] == 4 and state["training"]["env_rng"] is not None
+    assert 2 <= state["e"] <= 4 and state["training"]["env_rng"] is not None
     assert state["snapshot"]  # the greedy snapshot of episode 3 travels with it
     cli.main(resumable)
     resumes = (cut / "sessions" / "resumes.jsonl").read_text()
-    assert '"from_episode": 4' in resumes  # went on from the checkpoint, not from scratch
+    assert f'"from_episode": {state["e"]}' in resumes  # from the checkpoint, not from scratch
     for name in ("episodes.csv", "control.csv"):
         assert (cut / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
 

@@ -138,8 +138,15 @@ def training_state(model: DQN, env) -> dict:
         "buffer_pos": (rb.pos, rb.full),
         "counters": {
             k: getattr(model, k)
-            for k in ("num_timesteps", "_n_calls", "_n_updates", "_episode_num")
-            if hasattr(model, k)  # _n_calls: DQN's family only
+            for k in (
+                "num_timesteps",
+                "_n_calls",
+                "_n_updates",
+                "_episode_num",
+                "exploration_rate",
+                "_current_progress_remaining",
+            )  # fmt: skip
+            if hasattr(model, k)  # _n_calls, exploration_rate: DQN's family only
         },
         "rng": {
             "numpy": np.random.get_state(),  # noqa: NPY002
@@ -172,6 +179,10 @@ def restore_training_state(model: DQN, env, state: dict) -> None:
     rb.pos, rb.full = state["buffer_pos"]
     for k, v in state["counters"].items():
         setattr(model, k, v)
+    if hasattr(model, "exploration_schedule") and "exploration_rate" not in state["counters"]:
+        # a checkpoint written before exploration_rate was saved: the rate the step after it
+        # used (our schedules are constant); a fresh model's 0.0 would skip one draw's epsilon
+        model.exploration_rate = model.exploration_schedule(model._current_progress_remaining)
     if state["env_rng"] is None:
         raise ValueError("checkpoint taken before the first episode ended: cannot restore")
     env.restore_rng(state["env_rng"])
@@ -204,7 +215,12 @@ class Checkpoint(BaseCallback):
         return True
 
     def _on_rollout_start(self) -> None:
-        e = self.recorder.e
-        if e > self._saved and e % self.every == 0 and e < self.recorder.episodes:
+        # at the first rollout start on an episode boundary once another ``every`` episodes are
+        # done: with train_freq = 1 (DQN's family) or an episode (TD3's zoo setting) that is
+        # the episode after each multiple of ``every``; with train_freq = n steps a rollout can
+        # straddle an episode's end, and a save there could not replay the episode begun
+        e, rec = self.recorder.e, self.recorder
+        due = e // self.every > self._saved // self.every
+        if due and rec._len == 0 and e < rec.episodes:
             self.save(training_state(self.model, self.env))
             self._saved = e

@@ -53,7 +53,7 @@ class TutoredExploration:
         self.omega = float(omega)
         self.last_source = SRC_GREEDY  # who chose the last training action (tabular codes)
         super().__init__(policy, env, **kwargs)
-        if self.n_envs != 1:
+        if getattr(self, "n_envs", 1) != 1:  # no env (``load`` without one): checked later
             raise ValueError(f"{type(self).__name__} records who acted per step: one env only")
 
     def _sample_action(self, learning_starts, action_noise=None, n_envs=1):
