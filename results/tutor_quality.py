@@ -10,7 +10,8 @@ and each tutor alone, 100 episodes, root seed 0. Writes the table (Markdown, and
 beside it) and ``gain.png``: the gain over DQN in J_avg and in J^pi_g, with Welch 95% intervals,
 against the tutor's own mean return, with its 95% t-interval.
 
-The verdict rule, fixed before the runs were read: the conjecture is *supported* on a metric
+The verdict rule, committed (eba7579, 23:50 UTC) before the runs finished (00:02 UTC, their
+run.json) and were read, and not changed since: the conjecture is *supported* on a metric
 when the gains are in the order of the tutors' own returns (Spearman rho = 1 over the four
 tutors: 1 chance in 24 if the order were random) and the best tutor's CT-DQN beats the worst's
 (Welch p < 0.05); *contradicted* when the worst tutor's CT-DQN beats the best's (Welch p <
@@ -108,6 +109,7 @@ def gains(alone: pd.DataFrame, sessions: dict) -> pd.DataFrame:
             lo, hi = stats.welch_ci(a, b) or (None, None)
             out.append({
                 "tutor": name, "tutor_return": alone.loc[name, "mean"], "metric": col,
+                "better": "lower" if col == "E_t" else "higher",  # E_t: of the sessions with one
                 "mean": m, "std": s, "n": n, "sessions": len(a),
                 "gain": None if m is None or bm is None else m - bm,
                 "gain_ci_low": lo, "gain_ci_high": hi, "p_value": stats.welch_p(a, b),
@@ -211,7 +213,8 @@ def render(output: Path) -> str:
         )
     lines += ["", "![gain over DQN against the tutor's return](gain.png)", "", "## Verdict", ""]
     lines.append(
-        "The rule (fixed in `results/tutor_quality.py` before the runs were read): *supported* "
+        "The rule (committed in `results/tutor_quality.py`, eba7579, before the runs finished "
+        "and were read): *supported* "
         "when the gains follow the tutors' order (Spearman rho = 1) and the best tutor's CT-DQN "
         "beats the worst's at p < 0.05; *contradicted* when the worst's beats the best's at "
         "p < 0.05; else *not settled*."

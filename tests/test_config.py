@@ -192,6 +192,22 @@ BAD = [
     (["env=pendulum_continuous", "algo=sac", "algo.policy=cnn"], "algo.policy"),
     (["env=pendulum_continuous", "env.continuous=3"], "env.continuous"),
     (["env=lunar_continuous", "algo=sac", "env.continuous=yes"], "env.continuous"),
+    (["env=pendulum_continuous", "algo=ctsac", "tutor=pendulum"], "tutor._target_"),
+    (["env=pendulum", "algo=ctdqn", "tutor=pendulum_continuous"], "tutor._target_"),
+    (["env=lunar_continuous", "algo=cttd3", "tutor=lunar"], "tutor._target_"),
+    (["env=lunar", "algo=tutor", "tutor=lunar_continuous"], "tutor._target_"),
+    (["env=lunar", "algo=ctdqn", "+algo.kwargs.tau=0.5"], "algo.kwargs"),
+    (["env=lunar", "algo=qrdqn", "+algo.kwargs.tau=0.5"], "algo.kwargs.tau"),
+    (["env=pendulum_continuous", "algo=sac", "+algo.kwargs.use_sde=true"], "algo.kwargs.use_sde"),
+    (["env=pendulum_continuous", "algo=sac", "algo.kwargs.tau=abc"], "algo.kwargs.tau"),
+    (
+        ["env=pendulum_continuous", "algo=td3", "algo.kwargs.train_freq=[1,hour]"],
+        "algo.kwargs.train_freq",
+    ),
+    (
+        ["env=pendulum_continuous", "algo=sac", "+algo.kwargs.policy_kwargs={net_arch:[3]}"],
+        "algo.kwargs.policy_kwargs",
+    ),
 ]
 
 

@@ -69,7 +69,15 @@ def test_omega_zero_never_calls_the_tutor(name):
 @pytest.mark.parametrize("name", ALGOS)
 def test_the_tutor_never_acts_in_deterministic_predict(name):
     calls = []
-    model, env = _make(name, 1.0, tutor=lambda o: calls.append(o) or np.zeros(1, np.float32))
+
+    def tutor(obs):
+        calls.append(obs)
+        return 0 if name == "qrdqn" else np.zeros(1, np.float32)
+
+    model, env = _make(name, 1.0, tutor=tutor)
+    model.learn(60)  # omega = 1: the tutor chose every training action
+    assert len(calls) >= 60  # whole rollouts of train_freq steps
+    calls.clear()
     obs, _ = env.reset(seed=1)
     first = model.predict(obs, deterministic=True)[0]
     for _ in range(100):
@@ -79,13 +87,20 @@ def test_the_tutor_never_acts_in_deterministic_predict(name):
     np.testing.assert_array_equal(model.predict(env.reset(seed=1)[0], deterministic=True)[0], first)
 
 
-def test_omega_zero_is_the_untutored_algorithm():
-    """CTSAC with omega = 0 trains SAC itself: same seed, the same weights after training."""
-    env_a = pendulum.Pendulum(reward="gym", continuous=True).make_deep_env(100)
-    env_b = pendulum.Pendulum(reward="gym", continuous=True).make_deep_env(100)
-    a = CTSAC("MlpPolicy", env_a, omega=0.0, seed=3, **copy.deepcopy(ACTOR_CRITIC)).learn(400)
-    b = SAC("MlpPolicy", env_b, seed=3, **copy.deepcopy(ACTOR_CRITIC)).learn(400)
-    for p, q in zip(a.policy.parameters(), b.policy.parameters(), strict=True):
+@pytest.mark.parametrize("name", ALGOS)
+def test_omega_zero_is_the_untutored_algorithm(name):
+    """Each tutored class with omega = 0 trains its algorithm itself: same seed, the same
+    weights after training."""
+    from sb3_contrib import QRDQN
+    from stable_baselines3 import TD3
+
+    stock = {"sac": SAC, "td3": TD3, "qrdqn": QRDQN}[name]
+    model, _ = _make(name, 0.0, seed=3)
+    model.learn(400)
+    kw = copy.deepcopy(QUANTILE if name == "qrdqn" else ACTOR_CRITIC)
+    other = pendulum.Pendulum(reward="gym", continuous=name != "qrdqn").make_deep_env(100)
+    ref = stock("MlpPolicy", other, seed=3, **kw).learn(400)
+    for p, q in zip(model.policy.parameters(), ref.policy.parameters(), strict=True):
         assert np.array_equal(p.detach().numpy(), q.detach().numpy())
 
 
@@ -166,6 +181,13 @@ def test_same_seed_same_records(args, tmp_path):
         assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
     episodes = pd.read_csv(tmp_path / "a" / "episodes.csv")
     assert episodes["tutor_share"].sum() > 0
+
+
+def test_a_model_loads_without_an_env(tmp_path):
+    model, _ = _make("sac", 0.5)
+    model.save(tmp_path / "m.zip")
+    loaded = CTSAC.load(tmp_path / "m.zip")  # SB3 sets no n_envs without an env
+    assert loaded.omega == 0.5
 
 
 def test_the_readme_python_example_runs():
