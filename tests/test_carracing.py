@@ -226,7 +226,8 @@ def test_car_run_writes_per_track_returns(cli, tmp_path):
 def test_car_racing_refuses_tabular_agents(cli, tmp_path):
     proc = cli("run", "env=carracing", "algo=ql", f"out={tmp_path}")
     assert proc.returncode == 2
-    assert "algo=ql is not allowed: env=carracing runs ctdqn, dqn, random, tutor" in proc.stderr
+    allowed = "env=carracing runs ctdqn, ctqrdqn, dqn, qrdqn, random, tutor"
+    assert f"algo=ql is not allowed: {allowed}" in proc.stderr
 
 
 @pytest.mark.parametrize(("action", "sign"), [(cr.LEFT, +1), (cr.RIGHT, -1)])
