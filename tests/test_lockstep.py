@@ -170,8 +170,9 @@ def test_omega_zero_never_calls_the_tutor(monkeypatch):
     def boom(self, obs):
         raise AssertionError("the tutor was called with omega = 0")
 
+    spec = _spec("omega=0.0", "episodes=2")  # validation tries the tutor once, before training
     monkeypatch.setattr(pendulum.PolePlacementTutor, "__call__", boom)
-    _train(_spec("omega=0.0", "episodes=2"))
+    _train(spec)
 
 
 def test_the_tutor_never_acts_in_the_greedy_evaluation(monkeypatch):
@@ -184,8 +185,8 @@ def test_the_tutor_never_acts_in_the_greedy_evaluation(monkeypatch):
         calls["n"] += 1
         return real(self, obs)
 
-    monkeypatch.setattr(pendulum.PolePlacementTutor, "__call__", counting)
     spec = _spec("omega=1.0", "episodes=2", "sessions=1", "algo.snapshot_episode=5")
+    monkeypatch.setattr(pendulum.PolePlacementTutor, "__call__", counting)  # after validation
     raw = _train(spec)[0]
     # omega = 1: the tutor chose every training action, and none of the evaluation rollout's
     assert calls["n"] == raw["out"][:, SOURCES + SRC_TUTOR].sum() == 2 * 60
