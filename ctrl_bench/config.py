@@ -21,13 +21,18 @@ from ctrl_bench.checks import (  # noqa: F401 - ConfigError re-exported: the con
     real,
 )
 from ctrl_bench.design import Design, DesignError, minimal_performance_design
-from ctrl_bench.runner import ENGINES, DeepAgent, RunSpec, TabularAgent
+from ctrl_bench.runner import (
+    CONTINUOUS_DEEP,
+    DISCRETE_DEEP,
+    ENGINES,
+    FAST_ALGOS,
+    DeepAgent,
+    RunSpec,
+    TabularAgent,
+)
 from ctrl_bench.tutors import TutorSpec
 
-DISCRETE_DEEP = {"dqn", "ctdqn", "qrdqn", "ctqrdqn"}  # on a Discrete action space
-CONTINUOUS_DEEP = {"sac", "ctsac", "td3", "cttd3"}  # on a Box action space
 DEEP_ALGOS = DISCRETE_DEEP | CONTINUOUS_DEEP
-FAST_ALGOS = {"dqn", "ctdqn"}  # the ones the fast deep engine trains
 TUTORED = {"ctql", "pctql", "tutor", "ctdqn", "ctqrdqn", "ctsac", "cttd3"}  # need a tutor
 POLICIES = {"tutor", "random"}  # no learning: they run on a tabular or a deep view
 ALGOS = set(tab.RULES) | DEEP_ALGOS

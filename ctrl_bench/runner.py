@@ -38,6 +38,9 @@ from ctrl_bench.rundir import (  # noqa: F401 - re-exported: the runner's vocabu
 from ctrl_bench.tutors import TutorSpec
 
 ENGINES = ("fast", "gym")
+DISCRETE_DEEP = frozenset({"dqn", "ctdqn", "qrdqn", "ctqrdqn"})  # on a Discrete action space
+CONTINUOUS_DEEP = frozenset({"sac", "ctsac", "td3", "cttd3"})  # on a Box action space
+FAST_ALGOS = frozenset({"dqn", "ctdqn"})  # the ones the fast deep engine trains
 
 
 @dataclass(frozen=True)
@@ -128,7 +131,7 @@ class DeepAgent:
     @property
     def q_learner(self) -> bool:
         """DQN's family (a Q-network, epsilon-greedy, A.1's target copy per episode)."""
-        return self.name in ("dqn", "ctdqn", "qrdqn", "ctqrdqn")
+        return self.name in DISCRETE_DEEP
 
 
 @dataclass(frozen=True)
@@ -189,7 +192,7 @@ def lockstep(spec: RunSpec) -> bool:
     (:mod:`ctrl_bench.agents.lockstep`): DQN / CT-DQN with ``engine=fast``."""
     return (
         isinstance(spec.agent, DeepAgent)
-        and spec.agent.name in ("dqn", "ctdqn")
+        and spec.agent.name in FAST_ALGOS
         and spec.engine == "fast"
     )
 
@@ -297,7 +300,7 @@ def build_model(a: DeepAgent, env, tutor, seed: int):
                 "optimizer_kwargs": {"fused": True},
                 **{k: v for k, v in policy_kwargs.items() if k != "net_arch"},  # n_quantiles
             }
-        cls = CTDQN if a.name in ("dqn", "ctdqn") else tutored.CTQRDQN
+        cls = CTDQN if a.name in FAST_ALGOS else tutored.CTQRDQN
         return cls(
             "CnnPolicy" if a.policy == "cnn" else "MlpPolicy",
             env,
@@ -1307,7 +1310,7 @@ def trainer(spec: RunSpec) -> str:
         return "ctrl_bench.agents.lockstep (fast deep engine, sessions in lockstep)"
     if isinstance(spec.agent, DeepAgent):
         name = spec.agent.name
-        return SB3_TRAINER if name in ("dqn", "ctdqn") else OTHER_TRAINERS[name]
+        return SB3_TRAINER if name in FAST_ALGOS else OTHER_TRAINERS[name]
     return f"{spec.engine} engine"
 
 

@@ -49,7 +49,7 @@ class EpisodeTargetUpdate(BaseCallback):
                 (m.q_net, m.q_net_target)
                 if hasattr(m, "q_net")
                 else (m.quantile_net, m.quantile_net_target)
-            )  # fmt: skip - QR-DQN's
+            )  # QR-DQN's nets have other names
             polyak_update(online.parameters(), target.parameters(), 1.0)
             polyak_update(m.batch_norm_stats, m.batch_norm_stats_target, 1.0)
         return True
