@@ -139,10 +139,32 @@ def test_a_masked_session_keeps_its_weights_moments_and_step():
     adam = L.StackedAdam(params, 1e-2)
     grads = [torch.ones_like(p) for p in params]
     adam.step(grads, np.array([True, False]))
-    assert [int(s) for s in adam.steps] == [1, 0]
+    assert adam.counts.tolist() == [1, 0]
     for p, b, m in zip(params, before, adam.m, strict=True):
         assert not torch.equal(p[0], b[0])
         assert torch.equal(p[1], b[1]) and not m[1].any()
+
+
+def test_stacked_adam_gives_each_session_the_bits_it_gets_alone():
+    """One fused call over the whole stacks (sessions at one step count), the 4-wide last
+    bias sliced, and per-session calls once the counts differ: bit for bit each alone."""
+    sizes, seeds = [8, 128, 64, 4], [3, 4, 5]
+    stack = L.init_params(sizes, seeds)
+    alone = [L.init_params(sizes, [s]) for s in seeds]
+    adam, solos = L.StackedAdam(stack, 1e-2), [L.StackedAdam(p, 1e-2) for p in alone]
+    g = torch.Generator().manual_seed(0)
+    for t in range(6):
+        mask = None if t < 3 else np.array([True, t % 2 == 0, True])  # then unequal counts
+        grads = [torch.randn(p.shape, generator=g) for p in stack]
+        adam.step(grads, mask)
+        for k, solo in enumerate(solos):
+            if mask is None or mask[k]:
+                solo.step([gr[k : k + 1].clone() for gr in grads])
+    for k, params in enumerate(alone):
+        for mine, theirs in zip(stack + adam.m + adam.v, params + solos[k].m + solos[k].v,
+                                strict=True):  # fmt: skip
+            assert torch.equal(mine[k], theirs[0])
+    assert adam.counts.tolist() == [6, 4, 6]
 
 
 # --- who acts ----------------------------------------------------------------------------------
@@ -223,8 +245,8 @@ def test_a_nan_weight_stops_the_session_with_a_numerical_fault(monkeypatch):
 
     original = L.td_gradients
 
-    def poisoned(online, target, batch, gamma, out=None):
-        grads, loss = original(online, target, batch, gamma, out)
+    def poisoned(*args, **kwargs):
+        grads, loss = original(*args, **kwargs)
         grads[0].fill_(float("nan"))
         return grads, loss
 
@@ -313,8 +335,8 @@ def test_a_nan_in_a_stacked_sweep_names_its_run_folder_and_fails_only_unfinished
     original = L.td_gradients
     calls = {"n": 0}
 
-    def poisoned(online, target, batch, gamma, out=None):
-        grads, loss = original(online, target, batch, gamma, out)
+    def poisoned(*args, **kwargs):
+        grads, loss = original(*args, **kwargs)
         calls["n"] += 1
         if calls["n"] > 40 and grads[0].shape[0] == 2:  # after the first episode (30 steps),
             grads[0][0].fill_(float("nan"))  # the stack's first session, until it leaves

@@ -79,30 +79,44 @@ def q_values(params_np: list[np.ndarray], x: np.ndarray) -> np.ndarray:
 
 
 class StackedAdam:
-    """torch.optim.Adam over stacked parameters: torch's fused CPU kernel on each session's
-    slices, with a step count per session, so that a session that does not train at a step
-    (before its ``learning_starts``) keeps its weights, moments and bias correction."""
+    """torch.optim.Adam over stacked parameters, with a step count per session, so that a
+    session that does not train at a step (before its ``learning_starts``) keeps its weights,
+    moments and bias correction.
+
+    torch's fused CPU kernel does the arithmetic. When every session trains at the same step
+    count (the usual case), one call covers the stacks whole: the kernel is elementwise, and a
+    parameter whose per-session size is a multiple of :data:`ALIGN` meets the kernel's vector
+    loop at the same element boundaries whole as sliced, so each session gets the very bits it
+    would get alone; the other parameters (a 4-wide last bias) go in per-session slices, as
+    alone they would (the kernel's scalar tail rounds differently from its vector loop)."""
+
+    ALIGN = 64  # floats: a multiple of any CPU vector width torch's kernels use
 
     def __init__(self, params: list[torch.Tensor], lr: float):
         self.params, self.lr = params, float(lr)
         self.m = [torch.zeros_like(p) for p in params]
         self.v = [torch.zeros_like(p) for p in params]
         self.grads = [torch.zeros_like(p) for p in params]  # td_update writes into these
+        self.ws: Workspace | None = None  # td_update's intermediates, for this stack
         S = params[0].shape[0]
-        self.steps = [torch.tensor(0.0) for _ in range(S)]
+        self.counts = np.zeros(S, dtype=np.int64)  # Adam steps taken, per session
+        self._step = torch.tensor(0.0)  # the shared step of a whole-stack call
+        whole = [i for i, p in enumerate(params) if p[0].numel() % self.ALIGN == 0]
+        sliced = [i for i in range(len(params)) if i not in whole]
+        lists = (params, self.grads, self.m, self.v)
+        self._whole = tuple([t[i] for i in whole] for t in lists)
+        self._sliced = tuple([t[i][s] for s in range(S) for i in sliced] for t in lists)
         self._rows = [
-            ([p[s] for p in params], [m[s] for m in self.m], [v[s] for v in self.v],
-             [g[s] for g in self.grads], [self.steps[s]] * len(params))
+            ([p[s] for p in params], [g[s] for g in self.grads], [m[s] for m in self.m],
+             [v[s] for v in self.v])
             for s in range(S)
         ]  # fmt: skip
-        self._all = self._lists(range(S))
 
-    def _lists(self, rows) -> tuple[list, ...]:
-        out: tuple[list, ...] = ([], [], [], [], [])
-        for s in rows:
-            for acc, part in zip(out, self._rows[s], strict=True):
-                acc += part
-        return out
+    def _adam(self, p, g, m, v, steps) -> None:
+        torch._fused_adam_(
+            p, g, m, v, [], steps, lr=self.lr, beta1=ADAM_BETAS[0], beta2=ADAM_BETAS[1],
+            weight_decay=0.0, eps=ADAM_EPS, amsgrad=False, maximize=False,
+        )  # fmt: skip
 
     @torch.no_grad()
     def step(self, grads: list[torch.Tensor], mask: np.ndarray | None = None) -> None:
@@ -111,23 +125,26 @@ class StackedAdam:
         if grads is not self.grads:
             for mine, g in zip(self.grads, grads, strict=True):
                 mine.copy_(g)
-        if mask is None or mask.all():
-            rows, lists = range(len(self.steps)), self._all
-        else:
-            rows = np.flatnonzero(mask)
-            lists = self._lists(rows)
+        rows = np.arange(len(self.counts)) if mask is None else np.flatnonzero(mask)
         if len(rows) == 0:
             return
-        torch._foreach_add_([self.steps[s] for s in rows], 1)  # as Adam does before its kernel
-        p, m, v, g, steps = lists
-        torch._fused_adam_(
-            p, g, m, v, [], steps, lr=self.lr, beta1=ADAM_BETAS[0], beta2=ADAM_BETAS[1],
-            weight_decay=0.0, eps=ADAM_EPS, amsgrad=False, maximize=False,
-        )  # fmt: skip
+        self.counts[rows] += 1  # as Adam counts the step before its kernel
+        if len(rows) == len(self.counts) and (self.counts == self.counts[0]).all():
+            self._step.fill_(float(self.counts[0]))
+            p, g, m, v = self._whole
+            if p:
+                self._adam(p, g, m, v, [self._step] * len(p))
+            p, g, m, v = self._sliced
+            if p:
+                self._adam(p, g, m, v, [self._step] * len(p))
+            return
+        for s in rows:  # sessions at different step counts: one call each, its own step
+            p, g, m, v = self._rows[s]
+            self._adam(p, g, m, v, [torch.tensor(float(self.counts[s]))] * len(p))
 
     def state(self, s: int) -> dict:
         return {"m": [m[s].clone() for m in self.m], "v": [v[s].clone() for v in self.v],
-                "step": int(self.steps[s])}  # fmt: skip
+                "step": int(self.counts[s])}  # fmt: skip
 
     def subset(self, params: list[torch.Tensor], keep: list[int]) -> StackedAdam:
         """The optimiser of ``params``, the rows ``keep`` of this one's, in that order."""
@@ -135,8 +152,7 @@ class StackedAdam:
         with torch.no_grad():
             for mine, old in zip(new.m + new.v, self.m + self.v, strict=True):
                 mine.copy_(old[keep])
-        for k, s in enumerate(keep):
-            new.steps[k].fill_(float(self.steps[s]))
+        new.counts[:] = self.counts[keep]
         return new
 
     @torch.no_grad()
@@ -144,63 +160,108 @@ class StackedAdam:
         for m, v, ms, vs in zip(self.m, self.v, state["m"], state["v"], strict=True):
             m[s].copy_(ms)
             v[s].copy_(vs)
-        self.steps[s].fill_(float(state["step"]))
+        self.counts[s] = int(state["step"])
 
 
-def forward(params, x: torch.Tensor, keep: list | None = None) -> torch.Tensor:
-    """(S, B, in) -> (S, B, actions) by ``torch.baddbmm``; ``keep`` gets each layer's input."""
+def forward(params, x: torch.Tensor, keep: list | None = None, outs: list | None = None):
+    """(S, B, in) -> (S, B, actions) by ``torch.baddbmm``; ``keep`` gets each layer's input,
+    ``outs`` (one tensor per layer) takes each layer's output in place of new tensors."""
     h = x
     last = len(params) // 2 - 1
     for i in range(last + 1):
         if keep is not None:
             keep.append(h)
-        h = torch.baddbmm(params[2 * i + 1], h, params[2 * i])
+        if outs is None:
+            h = torch.baddbmm(params[2 * i + 1], h, params[2 * i])
+        else:
+            h = torch.baddbmm(params[2 * i + 1], h, params[2 * i], out=outs[i])
         if i < last:
-            h = torch.relu(h)
+            h = torch.relu_(h)
     return h
 
 
+class Workspace:
+    """The update's intermediate tensors, allocated once per stack: the forward passes'
+    layer outputs, the backward's input gradients and the few (S, B, 1) columns. Writing
+    into them (``out=``) runs the same kernels as allocating new ones, without the
+    allocator's cost on every step."""
+
+    def __init__(self, online: list[torch.Tensor], batch_size: int):
+        S, B = online[0].shape[0], batch_size
+        widths = [w.shape[2] for w in online[0::2]]
+        self.shape = (S, B, tuple(widths))
+        self.target = [torch.empty(S, B, n) for n in widths]
+        self.online = [torch.empty(S, B, n) for n in widths]
+        self.back = [torch.empty(S, B, w.shape[1]) for w in online[2::2]]  # dL/d(input), i > 0
+        self.next_q, self.y, self.diff = (torch.empty(S, B, 1) for _ in range(3))
+        self.dq = torch.empty(S, B, widths[-1])
+
+    def fits(self, online: list[torch.Tensor], batch_size: int) -> bool:
+        widths = tuple(w.shape[2] for w in online[0::2])
+        return self.shape == (online[0].shape[0], batch_size, widths)
+
+
 @torch.no_grad()
-def td_gradients(online, target, batch, gamma: float, out: list | None = None):
+def td_gradients(
+    online,
+    target,
+    batch,
+    gamma: float,
+    out: list | None = None,
+    need_loss: bool = True,
+    ws: Workspace | None = None,
+):
     """Every stacked session's DQN gradient on its own minibatch, and its loss: the forward
     and the backward pass written out (no autograd: the same arithmetic in fewer calls).
     ``batch``: obs (S, B, d), actions (S, B, 1) int64, rewards (S, B, 1), next_obs, dones
     (S, B, 1) (1 where the episode terminated, not where the time limit cut it). As
     ``DQN.train``: target r + (1 - done) gamma max_a Q_target(x', a), Huber loss (mean over
     the minibatch); gradients clipped to norm 10 per session. ``out``: tensors shaped as
-    ``online`` to write the gradients into. Returns (grads, loss (S,))."""
+    ``online`` to write the gradients into; ``ws``: a :class:`Workspace` of this stack for the
+    intermediates. Returns (grads, loss (S,)); the loss is None unless ``need_loss``
+    (training needs only the gradients)."""
     obs, actions, rewards, next_obs, dones = batch
     n_layers = len(online) // 2
-    next_q = forward(target, next_obs).amax(dim=2, keepdim=True)
-    y = torch.addcmul(rewards, 1 - dones, next_q, value=gamma)
+    if ws is None:
+        ws = Workspace(online, obs.shape[1])
+    next_q = torch.amax(forward(target, next_obs, outs=ws.target), dim=2, keepdim=True,
+                        out=ws.next_q)  # fmt: skip
+    y = torch.addcmul(rewards, torch.rsub(dones, 1), next_q, value=gamma, out=ws.y)
     hs: list = []  # each layer's input
-    q = forward(online, obs, hs)
-    diff = torch.gather(q, 2, actions).sub_(y)
+    q = forward(online, obs, hs, ws.online)
+    diff = torch.gather(q, 2, actions, out=ws.diff).sub_(y)
     batch_size = diff.shape[1]
-    loss = torch.nn.functional.smooth_l1_loss(diff, torch.zeros_like(diff), reduction="none")
-    loss = loss.mean(dim=(1, 2))
-    dq = torch.zeros_like(q).scatter_(2, actions, diff.clamp_(-1.0, 1.0).div_(batch_size))
+    loss = None
+    if need_loss:
+        loss = torch.nn.functional.smooth_l1_loss(diff, torch.zeros_like(diff), reduction="none")
+        loss = loss.mean(dim=(1, 2))
+    dq = ws.dq.zero_().scatter_(2, actions, diff.clamp_(-1.0, 1.0).div_(batch_size))
     grads = out if out is not None else [torch.empty_like(p) for p in online]
     d = dq
     for i in range(n_layers - 1, -1, -1):
         torch.bmm(hs[i].transpose(1, 2), d, out=grads[2 * i])
         torch.sum(d, dim=1, keepdim=True, out=grads[2 * i + 1])
         if i > 0:  # through the ReLU: the gradient where the layer's output was positive
-            d = torch.ops.aten.threshold_backward(
-                torch.bmm(d, online[2 * i].transpose(1, 2)), hs[i], 0.0
-            )
+            back = torch.bmm(d, online[2 * i].transpose(1, 2), out=ws.back[i - 1])
+            d = torch.ops.aten.threshold_backward.grad_input(back, hs[i], 0.0, grad_input=back)
     S = obs.shape[0]
     norms = torch.stack([torch.linalg.vector_norm(g.view(S, -1), dim=1) for g in grads])
-    coef = torch.clamp(MAX_GRAD_NORM / (torch.linalg.vector_norm(norms, dim=0) + 1e-6), max=1.0)
+    # max_norm / (norm + 1e-6) as torch computes it (the reciprocal, times max_norm)
+    coef = torch.linalg.vector_norm(norms, dim=0).add_(1e-6).reciprocal_().mul_(MAX_GRAD_NORM)
+    coef = coef.clamp_(max=1.0)
     for g in grads:
         g.mul_(coef.view((-1,) + (1,) * (g.dim() - 1)))
     return grads, loss
 
 
-def td_update(online, target, adam: StackedAdam, batch, gamma: float, mask=None):
+def td_update(
+    online, target, adam: StackedAdam, batch, gamma: float, mask=None, need_loss: bool = False
+):
     """One DQN gradient step of every stacked session (:func:`td_gradients` into Adam's
-    gradient buffers, then Adam); the loss per session."""
-    grads, loss = td_gradients(online, target, batch, gamma, adam.grads)
+    gradient buffers, then Adam); the loss per session when ``need_loss``, else None."""
+    if adam.ws is None or not adam.ws.fits(online, batch[0].shape[1]):
+        adam.ws = Workspace(online, batch[0].shape[1])
+    grads, loss = td_gradients(online, target, batch, gamma, adam.grads, need_loss, adam.ws)
     adam.step(grads, mask)
     return loss
 
@@ -332,11 +393,12 @@ def _train(entries, progress, store) -> Iterator[tuple]:
     adam = StackedAdam(online, a.learning_rate)
     online_np = [p.numpy() for p in online]  # shares the weights' memory: Adam works in place
     cap = max(1, min(a.buffer_size, spec.episodes * spec.steps))
-    buf_obs = np.zeros((S, cap, obs_dim), dtype=np.float32)
-    buf_next = np.zeros((S, cap, obs_dim), dtype=np.float32)
-    buf_act = np.zeros((S, cap, 1), dtype=np.int64)
-    buf_rew = np.zeros((S, cap, 1), dtype=np.float32)
-    buf_done = np.zeros((S, cap, 1), dtype=np.float32)
+    # the replay buffers: one float32 row per transition, (obs, next obs, action, reward,
+    # terminated), so that a minibatch is one gather (a row each) rather than five
+    d = obs_dim
+    ACT, REW, DONE = 2 * d, 2 * d + 1, 2 * d + 2
+    buf = np.zeros((S, cap, 2 * d + 3), dtype=np.float32)
+    buf_rows = buf.reshape(S * cap, 2 * d + 3)
     # the network rows: session si trains in row slot[si] of the stacks; a finished session's
     # row is dropped (the stacks shrink), its buffer row stays where it was
     slot = list(range(S))
@@ -368,11 +430,11 @@ def _train(entries, progress, store) -> Iterator[tuple]:
             "target": [p[k].clone() for p in target],
             "adam": adam.state(k),
             "buffer": {
-                "obs": buf_obs[si, :n].copy(),
-                "next": buf_next[si, :n].copy(),
-                "act": buf_act[si, :n].copy(),
-                "rew": buf_rew[si, :n].copy(),
-                "done": buf_done[si, :n].copy(),
+                "obs": buf[si, :n, :d].copy(),
+                "next": buf[si, :n, d:ACT].copy(),
+                "act": buf[si, :n, ACT : ACT + 1].astype(np.int64),
+                "rew": buf[si, :n, REW : REW + 1].copy(),
+                "done": buf[si, :n, DONE : DONE + 1].copy(),
             },  # fmt: skip
             "counters": {"t": ss.t, "pos": ss.pos, "full": ss.full},
             "rng": ss.rng.bit_generator.state,
@@ -395,9 +457,10 @@ def _train(entries, progress, store) -> Iterator[tuple]:
         adam.restore(si, tr["adam"])
         b = tr["buffer"]
         n = len(b["obs"])
-        for arr, key in ((buf_obs, "obs"), (buf_next, "next"), (buf_act, "act"),
-                         (buf_rew, "rew"), (buf_done, "done")):  # fmt: skip
-            arr[si, :n] = b[key]
+        for cols, key in ((slice(0, d), "obs"), (slice(d, ACT), "next"),
+                          (slice(ACT, ACT + 1), "act"), (slice(REW, REW + 1), "rew"),
+                          (slice(DONE, DONE + 1), "done")):  # fmt: skip
+            buf[si, :n, cols] = b[key]
         ss.t, ss.pos, ss.full = (tr["counters"][k] for k in ("t", "pos", "full"))
         ss.rng.bit_generator.state = tr["rng"]
         ss.out[:] = state["out"]
@@ -505,11 +568,10 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                 obs2, _ = ss.env.reset()
             # 3. store the transition (the terminal observation, not the reset's)
             o2 = transition[0]
-            buf_obs[si, ss.pos] = obs_now[si]
-            buf_next[si, ss.pos] = np.asarray(o2, dtype=np.float32).reshape(-1)
-            buf_act[si, ss.pos, 0] = actions[si]
-            buf_rew[si, ss.pos, 0] = transition[1]
-            buf_done[si, ss.pos, 0] = float(transition[2])
+            rec = buf[si, ss.pos]
+            rec[:d] = obs_now[si]
+            rec[d:ACT] = np.asarray(o2, dtype=np.float32).reshape(-1)
+            rec[ACT], rec[REW], rec[DONE] = actions[si], transition[1], float(transition[2])
             ss.pos += 1
             if ss.pos == cap:
                 ss.full, ss.pos = True, 0
@@ -537,13 +599,14 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                 upper = cap if ss.full else max(ss.pos, 1)
                 if mask[k]:
                     idx[k] = ss.rng.integers(0, upper, size=a.batch_size)
-            rows = np.array(live)[:, None]
+            idx += np.array(live)[:, None] * cap  # rows of buf_rows
+            got = torch.from_numpy(buf_rows.take(idx.ravel(), axis=0)).view(*idx.shape, -1)
             batch = (
-                torch.from_numpy(buf_obs[rows, idx]),
-                torch.from_numpy(buf_act[rows, idx]),
-                torch.from_numpy(buf_rew[rows, idx]),
-                torch.from_numpy(buf_next[rows, idx]),
-                torch.from_numpy(buf_done[rows, idx]),
+                got[..., :d].contiguous(),
+                got[..., ACT : ACT + 1].long(),
+                got[..., REW : REW + 1].contiguous(),
+                got[..., d:ACT].contiguous(),
+                got[..., DONE : DONE + 1].contiguous(),
             )
             # Adam's second moments decay into denormal floats, where the CPU's arithmetic is
             # several times slower: flushed to zero for the update only (the env, the tutor and
