@@ -76,6 +76,31 @@ def flop_bound(sizes: list[int], batch: int, sessions: int, repeats: int = 200) 
     return flops, gemm, gemm / flops
 
 
+def update_rate(sizes: list[int], batch: int, sessions: int, repeats: int = 300) -> float:
+    """Network-updates a second of the fast engine's stacked update alone (no env, no action
+    choice, no buffer): :func:`ctrl_bench.agents.lockstep.td_update` on a fixed minibatch."""
+    from ctrl_bench.agents import lockstep as L
+
+    online = L.init_params(sizes, list(range(sessions)))
+    target = [p.clone() for p in online]
+    adam = L.StackedAdam(online, 1e-4)
+    g = torch.Generator().manual_seed(0)
+    shape = (sessions, batch, 1)
+    data = (torch.randn(sessions, batch, sizes[0], generator=g),
+            torch.randint(0, sizes[-1], shape, generator=g), torch.randn(shape, generator=g),
+            torch.randn(sessions, batch, sizes[0], generator=g), torch.zeros(shape))  # fmt: skip
+    torch.set_flush_denormal(True)  # as the engine's update runs
+    try:
+        for _ in range(20):
+            L.td_update(online, target, adam, data, 0.99)
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            L.td_update(online, target, adam, data, 0.99)
+        return sessions * repeats / (time.perf_counter() - t0)
+    finally:
+        torch.set_flush_denormal(False)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=3)
@@ -103,6 +128,9 @@ def main() -> None:
     print(f"bound: {flops / 1e6:.2f} MFLOP per update (GEMMs of 8-128-128-4, batch 64) at the "
           f"measured {gemm / 1e9:.0f} GFLOP/s batched GEMM = {bound:.0f} updates/s; the fast "
           f"engine at S = 12 reaches {med[('fast', 12)] / bound:.0%} of it")  # fmt: skip
+    alone = statistics.median(update_rate(sizes, 64, 12) for _ in range(args.repeats))
+    print(f"the stacked update alone (no env, action choice, buffer or evaluation), S = 12: "
+          f"{alone:.0f} updates/s, {alone / bound:.0%} of the bound")  # fmt: skip
 
 
 if __name__ == "__main__":

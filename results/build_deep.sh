@@ -21,7 +21,9 @@ build results/deep
 $BIN/ctrl-bench plot 5.9 --output results/deep/fig5_9.png
 [ -d results/deep/fast/runs ] && build results/deep/fast
 if [ -d results/deep/engine_check/runs ]; then
-  $BIN/python results/deep_engine_check.py --runs results/deep/engine_check/runs \
+  more=()  # further root seeds, pooled with the first
+  [ -d results/deep/engine_check/runs_seed21 ] && more=(--runs results/deep/engine_check/runs_seed21)
+  $BIN/python results/deep_engine_check.py --runs results/deep/engine_check/runs "${more[@]}" \
     --output results/deep/engine_check.md
 fi
 exit 0

@@ -1,14 +1,18 @@
 """The fast deep engine against the reference: the deep pendulum at E = 100 on both engines.
 
     python results/deep_engine_check.py --runs results/deep/engine_check/runs \
-        --output results/deep/engine_check.md
+        [--runs results/deep/engine_check/runs_seed21 ...] --output results/deep/engine_check.md
 
-Reads the two runs (``gym``: stable-baselines3, the reference; ``fast``: sessions in lockstep)
-and, per metric (E_t, J_avg, J^pi_g), gives both means and stds, Welch's p and the 95% Welch
+Each ``--runs`` folder holds one run per engine (``gym``: stable-baselines3, the reference;
+``fast``: sessions in lockstep), all with one root seed; further folders add sessions of other
+root seeds. Per metric (E_t, J_avg, J^pi_g): both means and stds, Welch's p and the 95% Welch
 interval of fast - gym, and whether the check holds: p > 0.05 and the interval inside +-10%
-of the reference's mean. Once on the first 10 sessions (S = 10: the same seeds as a run of 10)
-and once on all of them; with the smallest S at which two engines of equal means and the
-measured spreads would give an interval that narrow.
+of the reference's mean. On the first 10 sessions of the first folder (S = 10: the seeds of a
+run of 10), on the first folder whole, and on all folders pooled; with the smallest S at which
+two engines of equal means and the measured spreads would give an interval that narrow. Then,
+on the pooled sessions, a reading the mean cannot give where a few sessions fail: the medians,
+the bootstrap interval of their difference against +-10% of the reference's median, and the
+sessions whose greedy policy fails (J^pi_g below -1000: it never holds the pendulum up).
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ from ctrl_bench import metrics, stats
 from ctrl_bench.results import find_runs
 
 METRICS = (("E_t", "E_t"), ("J_avg", "J_avg"), ("J_greedy", "J^pi_g"))
+FAILED = -1000.0  # J^pi_g below this: the greedy policy never holds the pendulum up (a session
+# that does scores about -350 at E = 100)
 
 
 def per_session(run) -> dict[str, np.ndarray]:
@@ -69,49 +75,108 @@ def table(ref: dict, fast: dict, n: int | None) -> tuple[list[str], list[bool]]:
     return lines, verdicts
 
 
-def render(root: Path) -> str:
+def robust(ref: dict, fast: dict) -> list[str]:
+    lines = [
+        "| metric | gym median | fast median | 95% bootstrap interval of the difference of medians "
+        "| +-10% of the reference's median | within |",
+        "|---|---|---|---|---|---|",
+    ]
+    for key, name in METRICS:
+        a, b = fast[key][~np.isnan(fast[key])], ref[key][~np.isnan(ref[key])]
+        ci = stats._bootstrap(
+            lambda x, y, axis=-1: np.median(x, axis=axis) - np.median(y, axis=axis), (a, b)
+        )
+        tol = 0.1 * abs(float(np.median(b)))
+        ok = ci is not None and -tol <= ci[0] and ci[1] <= tol
+        lines.append(
+            f"| {name} | {np.median(b):.1f} | {np.median(a):.1f} | [{ci[0]:+.1f}, {ci[1]:+.1f}] "
+            f"| ±{tol:.1f} | {'yes' if ok else 'no'} |"
+        )
+    fa, fb = (int((d["J_greedy"] < FAILED).sum()) for d in (fast, ref))
+    na, nb = fast["J_greedy"].size, ref["J_greedy"].size
+    p = st.fisher_exact([[fa, na - fa], [fb, nb - fb]]).pvalue
+    lines += [
+        "",
+        f"Greedy policies that fail (J^pi_g < {FAILED:.0f}): gym {fb} of {nb}, fast {fa} of {na} "
+        f"(Fisher's exact p = {p:.2f}).",
+    ]
+    return lines
+
+
+def _pool(runs: list) -> dict[str, np.ndarray]:
+    parts = [per_session(r) for r in runs]
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def render(roots: list[Path]) -> str:
     import json
 
-    runs = {r.config["engine"]: r for r in find_runs(root)}
-    if set(runs) != {"gym", "fast"}:
-        sys.exit(f"{root}: needs one run per engine (gym, fast); found {sorted(runs)}")
-    ref, fast = per_session(runs["gym"]), per_session(runs["fast"])
-    cfg = runs["gym"].config
-    s_all = int(cfg["sessions"])
+    by_root = []
+    for root in roots:
+        runs = {r.config["engine"]: r for r in find_runs(root)}
+        if set(runs) != {"gym", "fast"} or len(list(find_runs(root))) != 2:
+            sys.exit(f"{root}: needs one run per engine (gym, fast); found {sorted(runs)}")
+        by_root.append(runs)
+    first = by_root[0]
+    ref, fast = per_session(first["gym"]), per_session(first["fast"])
+    cfg = first["gym"].config
+    s_first = int(cfg["sessions"])
+    seeds = [int(r["gym"].config["seed"]) for r in by_root]
+    s_all = sum(int(r["gym"].config["sessions"]) for r in by_root)
     lines = [
         "# The fast deep engine against the reference (deep pendulum, statistical check)",
         "",
-        f"{cfg['algo']['name'].upper()} on the pendulum, reward (3.9), S = {s_all}, "
-        f"E = {cfg['episodes']}, N = {cfg['steps']}, root seed {cfg['seed']} on both engines "
-        "(the sessions' seeds are the same; the engines draw from them differently, so the "
-        "check is statistical). Reference: `engine=gym` (stable-baselines3's DQN); fast: "
-        "`engine=fast` (sessions in lockstep). Welch's test and its 95% interval of fast - gym; "
-        "the check holds when p > 0.05 and the interval lies inside +-10% of the reference's "
-        "mean. The last column: the sessions per engine at which two engines of equal means "
-        "and these spreads would give a 95% interval within +-10% (below it, the check cannot "
-        "hold whatever the engines). Built by `python results/deep_engine_check.py` from "
-        "`engine_check/runs/`.",
+        f"{cfg['algo']['name'].upper()} on the pendulum, reward (3.9), E = {cfg['episodes']}, "
+        f"N = {cfg['steps']}; S = {s_all} per engine from root seeds "
+        f"{', '.join(str(x) for x in seeds)} (the same seeds on both engines; the engines draw "
+        "from them differently, so the check is statistical). Reference: `engine=gym` "
+        "(stable-baselines3's DQN); fast: `engine=fast` (sessions in lockstep). Welch's test "
+        "and its 95% interval of fast - gym; the check holds when p > 0.05 and the interval "
+        "lies inside +-10% of the reference's mean. The last column: the sessions per engine "
+        "at which two engines of equal means and these spreads would give a 95% interval within "
+        "+-10% (below it, the check cannot hold whatever the engines). Built by "
+        "`python results/deep_engine_check.py` from `engine_check/runs*/`.",
     ]
-    for n, title in ((10, "S = 10: sessions 0-9 (the seeds of a run of 10)"),
-                     (None, f"S = {s_all}: every session")):  # fmt: skip
-        if n is not None and n >= s_all:
+    views = [
+        (ref, fast, 10, f"S = 10: sessions 0-9 of seed {seeds[0]} (the seeds of a run of 10)"),
+        (ref, fast, None, f"S = {s_first}: every session of seed {seeds[0]}"),
+    ]
+    if len(by_root) > 1:
+        pooled_ref = _pool([r["gym"] for r in by_root])
+        pooled_fast = _pool([r["fast"] for r in by_root])
+        views.append((pooled_ref, pooled_fast, None,
+                      f"S = {s_all}: seeds {', '.join(str(x) for x in seeds)} pooled"))  # fmt: skip
+    else:
+        pooled_ref, pooled_fast = ref, fast
+    for r, f, n, title in views:
+        if n is not None and n >= s_first:
             continue
-        body, verdicts = table(ref, fast, n)
+        body, verdicts = table(r, f, n)
         lines += ["", f"## {title}", "", *body, "",
                   f"The check holds for {sum(verdicts)} of {len(verdicts)} metrics."]  # fmt: skip
-    secs = {k: json.loads((r.path / "run.json").read_text()).get("wall_seconds")
-            for k, r in runs.items()}  # fmt: skip
     lines += [
         "",
-        f"Wall time on this machine's 2 cores: gym {secs['gym']:.0f} s, fast {secs['fast']:.0f} s "
-        "(each run's `run.json`).",
+        f"## Medians and failures (S = {s_all}; a reading beside the check, not the check)",
+        "",
+        *robust(pooled_ref, pooled_fast),
     ]
+    walls = []
+    for runs, seed in zip(by_root, seeds, strict=True):
+        part = []
+        for k in ("gym", "fast"):
+            secs = json.loads((runs[k].path / "run.json").read_text()).get("wall_seconds")
+            jobs = runs[k].config.get("jobs")
+            part.append(f"{k} {secs:.0f} s" + ("" if jobs is None else f" ({jobs} process)"))
+        walls.append(f"seed {seed}: {', '.join(part)}")
+    lines += ["", f"Wall time on this machine's 2 cores ({'; '.join(walls)}; one process a core "
+              "unless said; each run's `run.json`)."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=Path, required=True)
+    ap.add_argument("--runs", type=Path, action="append", required=True,
+                    help="a folder of one run per engine; repeat to pool root seeds")  # fmt: skip
     ap.add_argument("--output", type=Path, default=None)
     a = ap.parse_args()
     text = render(a.runs)

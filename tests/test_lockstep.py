@@ -147,7 +147,17 @@ def test_a_masked_session_keeps_its_weights_moments_and_step():
 
 def test_stacked_adam_gives_each_session_the_bits_it_gets_alone():
     """One fused call over the whole stacks (sessions at one step count), the 4-wide last
-    bias sliced, and per-session calls once the counts differ: bit for bit each alone."""
+    bias sliced, and per-session calls once the counts differ: bit for bit each alone (on one
+    thread, as the engine trains)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        _stacked_adam_against_alone()
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _stacked_adam_against_alone():
     sizes, seeds = [8, 128, 64, 4], [3, 4, 5]
     stack = L.init_params(sizes, seeds)
     alone = [L.init_params(sizes, [s]) for s in seeds]

@@ -84,11 +84,12 @@ class StackedAdam:
     moments and bias correction.
 
     torch's fused CPU kernel does the arithmetic. When every session trains at the same step
-    count (the usual case), one call covers the stacks whole: the kernel is elementwise, and a
-    parameter whose per-session size is a multiple of :data:`ALIGN` meets the kernel's vector
-    loop at the same element boundaries whole as sliced, so each session gets the very bits it
-    would get alone; the other parameters (a 4-wide last bias) go in per-session slices, as
-    alone they would (the kernel's scalar tail rounds differently from its vector loop)."""
+    count (the usual case), one call covers the stacks whole: the kernel is elementwise, and on
+    one thread (as the engine runs) a parameter whose per-session size is a multiple of
+    :data:`ALIGN` meets the kernel's vector loop at the same element boundaries whole as
+    sliced, so each session gets the very bits it would get alone; the other parameters (a
+    4-wide last bias) go in per-session slices, as alone they would (the kernel's scalar tail
+    computes in double, its vector loop in float)."""
 
     ALIGN = 64  # floats: a multiple of any CPU vector width torch's kernels use
 
@@ -138,7 +139,9 @@ class StackedAdam:
             if p:
                 self._adam(p, g, m, v, [self._step] * len(p))
             return
-        for s in rows:  # sessions at different step counts: one call each, its own step
+        # sessions at different step counts (resumed, or masked before learning_starts): one
+        # call each, with its own step; resumed sessions stay apart for the rest of the run
+        for s in rows:
             p, g, m, v = self._rows[s]
             self._adam(p, g, m, v, [torch.tensor(float(self.counts[s]))] * len(p))
 
@@ -190,11 +193,12 @@ class Workspace:
         S, B = online[0].shape[0], batch_size
         widths = [w.shape[2] for w in online[0::2]]
         self.shape = (S, B, tuple(widths))
-        self.target = [torch.empty(S, B, n) for n in widths]
-        self.online = [torch.empty(S, B, n) for n in widths]
-        self.back = [torch.empty(S, B, w.shape[1]) for w in online[2::2]]  # dL/d(input), i > 0
-        self.next_q, self.y, self.diff = (torch.empty(S, B, 1) for _ in range(3))
-        self.dq = torch.empty(S, B, widths[-1])
+        new = lambda *shape: torch.empty(shape, dtype=online[0].dtype)  # noqa: E731
+        self.target = [new(S, B, n) for n in widths]
+        self.online = [new(S, B, n) for n in widths]
+        self.back = [new(S, B, w.shape[1]) for w in online[2::2]]  # dL/d(input), i > 0
+        self.next_q, self.y, self.diff = (new(S, B, 1) for _ in range(3))
+        self.dq = new(S, B, widths[-1])
 
     def fits(self, online: list[torch.Tensor], batch_size: int) -> bool:
         widths = tuple(w.shape[2] for w in online[0::2])
@@ -407,10 +411,14 @@ def _train(entries, progress, store) -> Iterator[tuple]:
     epsilons = [float(ss.spec.agent.epsilon) for ss in sessions]
 
     def greedy_of(s: int):
+        """Session s's greedy policy on its weights as they are now (an evaluation runs
+        between two steps, so they do not change while it runs)."""
+        k = slot[s]
+        mine = [p[k : k + 1] for p in online_np]
+
         def act(obs):
-            x = np.asarray(obs, dtype=np.float32).reshape(1, -1)
-            k = slot[s]
-            return int(np.argmax(q_values([p[k : k + 1] for p in online_np], x[None])))
+            x = np.asarray(obs, dtype=np.float32).reshape(1, 1, -1)
+            return int(np.argmax(q_values(mine, x)))
 
         return act
 
@@ -515,9 +523,9 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                 need_greedy.append(si)
                 sources[si] = SRC_GREEDY
         if need_greedy:
-            q = q_values(online_np, obs_now[live][:, None, :])[:, 0, :]
+            best = np.argmax(q_values(online_np, obs_now[live][:, None, :])[:, 0, :], axis=1)
             for si in need_greedy:
-                actions[si] = int(np.argmax(q[slot[si]]))
+                actions[si] = best[slot[si]]
         # 2. the envs step; episode ends: target copy, records, NaN check, snapshot
         stored = []
         for si, ss in enumerate(sessions):
