@@ -25,5 +25,8 @@ if [ -d results/deep/engine_check/runs ]; then
   [ -d results/deep/engine_check/runs_seed21 ] && more=(--runs results/deep/engine_check/runs_seed21)
   $BIN/python results/deep_engine_check.py --runs results/deep/engine_check/runs "${more[@]}" \
     --output results/deep/engine_check.md
+  $BIN/python results/provenance.py results/deep/engine_check \
+    --title "the deep engines' statistical check (results/deep/engine_check.md)" \
+    > results/deep/engine_check/PROVENANCE.md
 fi
 exit 0
