@@ -22,7 +22,9 @@ $BIN/ctrl-bench plot 5.9 --output results/deep/fig5_9.png
 [ -d results/deep/fast/runs ] && build results/deep/fast
 if [ -d results/deep/engine_check/runs ]; then
   more=()  # further root seeds, pooled with the first
-  [ -d results/deep/engine_check/runs_seed21 ] && more=(--runs results/deep/engine_check/runs_seed21)
+  for seed in 21 22; do
+    [ -d results/deep/engine_check/runs_seed$seed ] && more+=(--runs results/deep/engine_check/runs_seed$seed)
+  done
   $BIN/python results/deep_engine_check.py --runs results/deep/engine_check/runs "${more[@]}" \
     --output results/deep/engine_check.md
   $BIN/python results/provenance.py results/deep/engine_check \
