@@ -36,7 +36,7 @@ def _train(spec, indices=None):
 # --- one update, against stable-baselines3's DQN.train -----------------------------------------
 
 
-def _sb3_model(seed=0):
+def _sb3_model(seed=0, scale=1.0):
     from stable_baselines3.common.logger import configure
 
     from ctrl_bench.agents.ctdqn import CTDQN
@@ -50,10 +50,10 @@ def _sb3_model(seed=0):
     model.set_logger(configure(None, []))
     rng = np.random.default_rng(seed)
     for _ in range(60):  # transitions with terminal and time-limit ends
-        obs = rng.normal(size=(1, 8)).astype(np.float32)
+        obs = (scale * rng.normal(size=(1, 8))).astype(np.float32)
         done = rng.random() < 0.2
         info = [{"TimeLimit.truncated": bool(done and rng.random() < 0.5)}]
-        model.replay_buffer.add(obs, rng.normal(size=(1, 8)).astype(np.float32),
+        model.replay_buffer.add(obs, (scale * rng.normal(size=(1, 8))).astype(np.float32),
                                 np.array([[rng.integers(4)]]), np.array([rng.normal() * 50]),
                                 np.array([done]), info)  # fmt: skip
     return model
@@ -75,15 +75,33 @@ def _as_batch(data, sessions=1):
             stack(data.rewards), stack(data.next_observations), stack(data.dones))  # fmt: skip
 
 
-def test_one_update_matches_stable_baselines3_loss_gradients_adam_and_target():
-    model = _sb3_model()
+def _pair(online, target):
+    """Online and target weights as the engine holds them: halves of one stack of 2S."""
+    joint = [torch.cat([o, t]) for o, t in zip(online, target, strict=True)]
+    S = online[0].shape[0]
+    return joint, [j[:S] for j in joint], [j[S:] for j in joint]
+
+
+@pytest.mark.parametrize("joint", [False, True], ids=["two-passes", "joint-pass"])
+@pytest.mark.parametrize("scale", [1.0, 100.0], ids=["unclipped", "clipped"])
+def test_one_update_matches_stable_baselines3_loss_gradients_adam_and_target(joint, scale):
+    """Observations at scale 100 make every gradient norm exceed 10, so clipping acts."""
+    model = _sb3_model(scale=scale)
     online = L.from_linear(_linears(model.q_net))
     target = L.from_linear(_linears(model.q_net_target))
+    weights = None
+    if joint:  # the engine's layout: one forward pass for both networks
+        weights, online, target = _pair(online, target)
     adam = L.StackedAdam(online, 1e-3)
     for update in range(3):  # Adam's bias correction at steps 1, 2, 3
         data = model.replay_buffer.sample(16)
         model.replay_buffer.sample = lambda *a, d=data, **k: d
         batch = _as_batch(data)
+        pair = None
+        if joint:
+            x = torch.cat([batch[0], batch[3]])
+            batch = (x[:1], batch[1], batch[2], x[1:], batch[4])
+            pair = (weights, x)
         # the reference's loss and clipped gradients, by autograd on its own network
         with torch.no_grad():
             nq = model.q_net_target(data.next_observations).max(dim=1).values.reshape(-1, 1)
@@ -92,10 +110,11 @@ def test_one_update_matches_stable_baselines3_loss_gradients_adam_and_target():
         ref_loss = torch.nn.functional.smooth_l1_loss(q, y)
         model.q_net.zero_grad()
         ref_loss.backward()
-        torch.nn.utils.clip_grad_norm_(model.policy.parameters(), 10.0)
+        norm = torch.nn.utils.clip_grad_norm_(model.policy.parameters(), 10.0)
+        assert (norm.item() > 10.0) == (scale > 1.0)  # clipping acts in the clipped case only
         ref_grads = L.from_linear([_Grad(m) for m in _linears(model.q_net)])
         model.q_net.zero_grad()
-        grads, loss = L.td_gradients(online, target, batch, 0.99)
+        grads, loss = L.td_gradients(online, target, batch, 0.99, joint=pair)
         assert loss[0].item() == pytest.approx(ref_loss.item(), rel=1e-6, abs=1e-6)
         for mine, ref in zip(grads, ref_grads, strict=True):
             np.testing.assert_allclose(mine.numpy(), ref.numpy(), rtol=0, atol=1e-6)
@@ -134,6 +153,32 @@ def test_stacked_sessions_update_as_each_would_alone():
         np.testing.assert_allclose(a[0].numpy(), b[0].numpy(), rtol=1e-6, atol=1e-7)
 
 
+def test_the_joint_pass_gives_the_bits_of_two_passes():
+    """The engine runs the online and target networks in one batched GEMM per layer; each
+    matrix of a batched GEMM is its own product, so the gradients are bit for bit those of
+    the two separate passes."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        sizes, S, B = [8, 128, 128, 4], 5, 64
+        online = L.init_params(sizes, list(range(S)))
+        target = L.init_params(sizes, list(range(10, 10 + S)))
+        weights, jo, jt = _pair(online, target)
+        g = torch.Generator().manual_seed(1)
+        x = torch.randn(2 * S, B, 8, generator=g)
+        rest = (torch.randint(0, 4, (S, B, 1), generator=g), torch.randn(S, B, 1, generator=g))
+        dones = (torch.rand(S, B, 1, generator=g) < 0.1).float()
+        two, loss2 = L.td_gradients(online, target, (x[:S].clone(), *rest, x[S:].clone(), dones),
+                                    0.99)  # fmt: skip
+        one, loss1 = L.td_gradients(jo, jt, (x[:S], *rest, x[S:], dones), 0.99,
+                                    joint=(weights, x))  # fmt: skip
+    finally:
+        torch.set_num_threads(threads)
+    assert torch.equal(loss1, loss2)
+    for a, b in zip(one, two, strict=True):
+        assert torch.equal(a, b)
+
+
 def test_a_masked_session_keeps_its_weights_moments_and_step():
     params = L.init_params([4, 8, 2], [1, 2])
     before = [p.clone() for p in params]
@@ -148,8 +193,9 @@ def test_a_masked_session_keeps_its_weights_moments_and_step():
 
 def test_stacked_adam_gives_each_session_the_bits_it_gets_alone():
     """One fused call over the whole stacks (sessions at one step count), the 4-wide last
-    bias sliced, and per-session calls once the counts differ: bit for bit each alone (on one
-    thread, as the engine trains)."""
+    bias sliced, per-session calls while the counts differ, and whole-stack calls again once
+    a lagging session has caught up: bit for bit each alone (on one thread, as the engine
+    trains)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -164,10 +210,15 @@ def _stacked_adam_against_alone():
     alone = [L.init_params(sizes, [s]) for s in seeds]
     adam, solos = L.StackedAdam(stack, 1e-2), [L.StackedAdam(p, 1e-2) for p in alone]
     g = torch.Generator().manual_seed(0)
-    for t in range(6):
-        mask = None if t < 3 else np.array([True, t % 2 == 0, True])  # then unequal counts
+    T, F = True, False
+    # counts: 3 3 3, then 4 3 4 / 5 4 5 / 6 4 6 (apart), 6 5 6 / 6 6 6 (caught up), 7 7 7, 8 8 8
+    masks = [None] * 3 + [[T, F, T], [T, T, T], [T, F, T], [F, T, F], [F, T, F], None, None]
+    for t, mask in enumerate(masks):
+        mask = None if mask is None else np.array(mask)
         grads = [torch.randn(p.shape, generator=g) for p in stack]
         adam.step(grads, mask)
+        if t == 7:
+            assert adam.counts.tolist() == [6, 6, 6] and adam._even
         for k, solo in enumerate(solos):
             if mask is None or mask[k]:
                 solo.step([gr[k : k + 1].clone() for gr in grads])
@@ -175,7 +226,7 @@ def _stacked_adam_against_alone():
         for mine, theirs in zip(stack + adam.m + adam.v, params + solos[k].m + solos[k].v,
                                 strict=True):  # fmt: skip
             assert torch.equal(mine[k], theirs[0])
-    assert adam.counts.tolist() == [6, 4, 6]
+    assert adam.counts.tolist() == [8, 8, 8]
 
 
 # --- who acts ----------------------------------------------------------------------------------

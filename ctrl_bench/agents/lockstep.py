@@ -2,9 +2,10 @@
 
 Every session keeps its own env, replay buffer, random generator, tutor coin (eq. 5.10),
 epsilon-greedy draw, episode boundaries and target copy; only the arithmetic is shared. The
-sessions' Q-networks (MLPs) are stacked along a leading session axis, so one
-``torch.baddbmm`` per layer runs the minibatch forward and backward of all of them at once, and
-one elementwise Adam step updates them all. Per session that is the update stable-baselines3's
+sessions' Q-networks (MLPs) are stacked along a leading session axis, their target copies
+behind them in the same tensors (:func:`paired`), so one ``torch.baddbmm`` per layer runs the
+minibatch forward pass of every online and target network at once, one ``torch.bmm`` per
+layer and gradient the backward pass, and one elementwise Adam step updates them all. Per session that is the update stable-baselines3's
 ``DQN.train`` performs (Appendix A.1: a minibatch at every step, Huber loss, gradient-norm
 clipping at 10, Adam), with the target network copied at each of the session's episode ends.
 
@@ -58,6 +59,16 @@ def init_params(sizes: list[int], seeds: list[int]) -> list[torch.Tensor]:
     return [torch.stack(ts).contiguous() for ts in zip(*per_session, strict=True)]
 
 
+def paired(online: list[torch.Tensor]) -> tuple[list, list, list]:
+    """The online networks and their target copies in one stack of 2S per parameter, the
+    online ones first: (joint, online, target), the last two views of its halves. An update
+    then runs both networks' forward passes in one ``baddbmm`` per layer (:func:`td_gradients`
+    with ``joint``); a target copy is still ``target[i][k].copy_(online[i][k])``."""
+    S = online[0].shape[0]
+    joint = [torch.cat([p, p]) for p in online]
+    return joint, [j[:S] for j in joint], [j[S:] for j in joint]
+
+
 def from_linear(layers: list) -> list[torch.Tensor]:
     """One stacked session from ``torch.nn.Linear`` layers (e.g. stable-baselines3's q_net)."""
     out = []
@@ -101,12 +112,14 @@ class StackedAdam:
         self.ws: Workspace | None = None  # td_update's intermediates, for this stack
         S = params[0].shape[0]
         self.counts = np.zeros(S, dtype=np.int64)  # Adam steps taken, per session
+        self._even = True  # every session at one step count (whole-stack calls)
         self._step = torch.tensor(0.0)  # the shared step of a whole-stack call
         whole = [i for i, p in enumerate(params) if p[0].numel() % self.ALIGN == 0]
         sliced = [i for i in range(len(params)) if i not in whole]
         lists = (params, self.grads, self.m, self.v)
         self._whole = tuple([t[i] for i in whole] for t in lists)
         self._sliced = tuple([t[i][s] for s in range(S) for i in sliced] for t in lists)
+        self._steps = ([self._step] * len(whole), [self._step] * len(self._sliced[0]))
         self._rows = [
             ([p[s] for p in params], [g[s] for g in self.grads], [m[s] for m in self.m],
              [v[s] for v in self.v])
@@ -126,24 +139,23 @@ class StackedAdam:
         if grads is not self.grads:
             for mine, g in zip(self.grads, grads, strict=True):
                 mine.copy_(g)
+        if self._even and (mask is None or mask.all()):
+            self.counts += 1  # as Adam counts the step before its kernel
+            self._step.fill_(float(self.counts[0]))
+            for (p, g, m, v), steps in zip((self._whole, self._sliced), self._steps, strict=True):
+                if p:
+                    self._adam(p, g, m, v, steps)
+            return
         rows = np.arange(len(self.counts)) if mask is None else np.flatnonzero(mask)
         if len(rows) == 0:
             return
-        self.counts[rows] += 1  # as Adam counts the step before its kernel
-        if len(rows) == len(self.counts) and (self.counts == self.counts[0]).all():
-            self._step.fill_(float(self.counts[0]))
-            p, g, m, v = self._whole
-            if p:
-                self._adam(p, g, m, v, [self._step] * len(p))
-            p, g, m, v = self._sliced
-            if p:
-                self._adam(p, g, m, v, [self._step] * len(p))
-            return
+        self.counts[rows] += 1
         # sessions at different step counts (resumed, or masked before learning_starts): one
-        # call each, with its own step; resumed sessions stay apart for the rest of the run
+        # call each, with its own step, until the counts are even again
         for s in rows:
             p, g, m, v = self._rows[s]
             self._adam(p, g, m, v, [torch.tensor(float(self.counts[s]))] * len(p))
+        self._even = bool((self.counts == self.counts[0]).all())
 
     def state(self, s: int) -> dict:
         return {"m": [m[s].clone() for m in self.m], "v": [v[s].clone() for v in self.v],
@@ -156,6 +168,7 @@ class StackedAdam:
             for mine, old in zip(new.m + new.v, self.m + self.v, strict=True):
                 mine.copy_(old[keep])
         new.counts[:] = self.counts[keep]
+        new._even = bool((new.counts == new.counts[0]).all())
         return new
 
     @torch.no_grad()
@@ -164,6 +177,7 @@ class StackedAdam:
             m[s].copy_(ms)
             v[s].copy_(vs)
         self.counts[s] = int(state["step"])
+        self._even = bool((self.counts == self.counts[0]).all())
 
 
 def forward(params, x: torch.Tensor, keep: list | None = None, outs: list | None = None):
@@ -196,6 +210,7 @@ class Workspace:
         new = lambda *shape: torch.empty(shape, dtype=online[0].dtype)  # noqa: E731
         self.target = [new(S, B, n) for n in widths]
         self.online = [new(S, B, n) for n in widths]
+        self.joint = [new(2 * S, B, n) for n in widths]  # both networks' passes in one
         self.back = [new(S, B, w.shape[1]) for w in online[2::2]]  # dL/d(input), i > 0
         self.next_q, self.y, self.diff = (new(S, B, 1) for _ in range(3))
         self.dq = new(S, B, widths[-1])
@@ -214,6 +229,7 @@ def td_gradients(
     out: list | None = None,
     need_loss: bool = True,
     ws: Workspace | None = None,
+    joint: tuple | None = None,
 ):
     """Every stacked session's DQN gradient on its own minibatch, and its loss: the forward
     and the backward pass written out (no autograd: the same arithmetic in fewer calls).
@@ -222,17 +238,26 @@ def td_gradients(
     ``DQN.train``: target r + (1 - done) gamma max_a Q_target(x', a), Huber loss (mean over
     the minibatch); gradients clipped to norm 10 per session. ``out``: tensors shaped as
     ``online`` to write the gradients into; ``ws``: a :class:`Workspace` of this stack for the
-    intermediates. Returns (grads, loss (S,)); the loss is None unless ``need_loss``
-    (training needs only the gradients)."""
+    intermediates. ``joint``: (weights, x), the stack of :func:`paired` whose halves are
+    ``online`` and ``target``, and the (2S, B, d) tensor whose halves are obs and next obs:
+    one forward pass then runs both networks (each matrix of a batched GEMM is its own
+    product, so the bits are those of two passes). Returns (grads, loss (S,)); the loss is
+    None unless ``need_loss`` (training needs only the gradients)."""
     obs, actions, rewards, next_obs, dones = batch
     n_layers = len(online) // 2
+    S = obs.shape[0]
     if ws is None:
         ws = Workspace(online, obs.shape[1])
-    next_q = torch.amax(forward(target, next_obs, outs=ws.target), dim=2, keepdim=True,
-                        out=ws.next_q)  # fmt: skip
-    y = torch.addcmul(rewards, torch.rsub(dones, 1), next_q, value=gamma, out=ws.y)
     hs: list = []  # each layer's input
-    q = forward(online, obs, hs, ws.online)
+    if joint is None:
+        target_q = forward(target, next_obs, outs=ws.target)
+        q = forward(online, obs, hs, ws.online)
+    else:
+        both = forward(joint[0], joint[1], hs, ws.joint)
+        hs = [h[:S] for h in hs]
+        q, target_q = both[:S], both[S:]
+    next_q = torch.amax(target_q, dim=2, keepdim=True, out=ws.next_q)
+    y = torch.addcmul(rewards, torch.rsub(dones, 1), next_q, value=gamma, out=ws.y)
     diff = torch.gather(q, 2, actions, out=ws.diff).sub_(y)
     batch_size = diff.shape[1]
     loss = None
@@ -248,23 +273,26 @@ def td_gradients(
         if i > 0:  # through the ReLU: the gradient where the layer's output was positive
             back = torch.bmm(d, online[2 * i].transpose(1, 2), out=ws.back[i - 1])
             d = torch.ops.aten.threshold_backward.grad_input(back, hs[i], 0.0, grad_input=back)
-    S = obs.shape[0]
     norms = torch.stack([torch.linalg.vector_norm(g.view(S, -1), dim=1) for g in grads])
     # max_norm / (norm + 1e-6) as torch computes it (the reciprocal, times max_norm)
     coef = torch.linalg.vector_norm(norms, dim=0).add_(1e-6).reciprocal_().mul_(MAX_GRAD_NORM)
     coef = coef.clamp_(max=1.0).view(S, 1, 1)
-    torch._foreach_mul_(grads, [coef] * len(grads))  # each g.mul_(coef), in one call
+    if not bool(torch.all(coef == 1.0)):  # else a product by one, bit for bit g: skipped
+        torch._foreach_mul_(grads, [coef] * len(grads))  # each g.mul_(coef), in one call
     return grads, loss
 
 
 def td_update(
-    online, target, adam: StackedAdam, batch, gamma: float, mask=None, need_loss: bool = False
-):
+    online, target, adam: StackedAdam, batch, gamma: float, mask=None, need_loss: bool = False,
+    joint: tuple | None = None,
+):  # fmt: skip
     """One DQN gradient step of every stacked session (:func:`td_gradients` into Adam's
     gradient buffers, then Adam); the loss per session when ``need_loss``, else None."""
     if adam.ws is None or not adam.ws.fits(online, batch[0].shape[1]):
         adam.ws = Workspace(online, batch[0].shape[1])
-    grads, loss = td_gradients(online, target, batch, gamma, adam.grads, need_loss, adam.ws)
+    grads, loss = td_gradients(
+        online, target, batch, gamma, adam.grads, need_loss, adam.ws, joint
+    )  # fmt: skip
     adam.step(grads, mask)
     return loss
 
@@ -392,8 +420,7 @@ def _train(entries, progress, store) -> Iterator[tuple]:
     flat = space.shape == (obs_dim,)  # observations go into the buffer rows as they are
     n_actions = int(env0.action_space.n)
     sizes = [obs_dim, *a.net_arch, n_actions]
-    online = init_params(sizes, model_seeds)
-    target = [p.clone() for p in online]
+    joint, online, target = paired(init_params(sizes, model_seeds))
     adam = StackedAdam(online, a.learning_rate)
     online_np = [p.numpy() for p in online]  # shares the weights' memory: Adam works in place
     cap = max(1, min(a.buffer_size, spec.episodes * spec.steps))
@@ -592,8 +619,9 @@ def _train(entries, progress, store) -> Iterator[tuple]:
             live = [si for si in live if not sessions[si].done]
             for k, si in enumerate(live):
                 slot[si] = k
-            online = [p[keep].contiguous() for p in online]
-            target = [p[keep].contiguous() for p in target]
+            pairs = zip(online, target, strict=True)
+            joint = [torch.cat([po[keep], pt[keep]]) for po, pt in pairs]
+            online, target = [j[: len(keep)] for j in joint], [j[len(keep) :] for j in joint]
             adam = adam.subset(online, keep)
             online_np = [p.numpy() for p in online]
         # 5. one gradient step for every session that stored a transition past learning_starts
@@ -607,18 +635,19 @@ def _train(entries, progress, store) -> Iterator[tuple]:
                     idx[k] = ss.rng.integers(upper, size=a.batch_size)  # integers(0, upper), faster
             idx += np.array(live)[:, None] * cap  # rows of buf_rows
             got = torch.from_numpy(buf_rows.take(idx.ravel(), axis=0)).view(*idx.shape, -1)
+            x = torch.cat([got[..., :d], got[..., d:ACT]])  # obs, then next obs
             batch = (
-                got[..., :d].contiguous(),
+                x[: len(live)],
                 got[..., ACT : ACT + 1].long(),
                 got[..., REW : REW + 1].contiguous(),
-                got[..., d:ACT].contiguous(),
+                x[len(live) :],
                 got[..., DONE : DONE + 1].contiguous(),
             )
             # Adam's second moments decay into denormal floats, where the CPU's arithmetic is
             # several times slower: flushed to zero for the update only (the env, the tutor and
             # the greedy actions run with torch's default)
             torch.set_flush_denormal(True)
-            td_update(online, target, adam, batch, a.gamma, mask)
+            td_update(online, target, adam, batch, a.gamma, mask, joint=(joint, x))
             torch.set_flush_denormal(False)
         for si in stored:
             ss = sessions[si]
