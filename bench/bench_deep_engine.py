@@ -106,21 +106,20 @@ def update_rate(sizes: list[int], batch: int, sessions: int, repeats: int = 300)
     choice, no buffer): :func:`ctrl_bench.agents.lockstep.td_update` on a fixed minibatch."""
     from ctrl_bench.agents import lockstep as L
 
-    online = L.init_params(sizes, list(range(sessions)))
-    target = [p.clone() for p in online]
+    joint, online, target = L.paired(L.init_params(sizes, list(range(sessions))))
     adam = L.StackedAdam(online, 1e-4)
     g = torch.Generator().manual_seed(0)
     shape = (sessions, batch, 1)
-    data = (torch.randn(sessions, batch, sizes[0], generator=g),
-            torch.randint(0, sizes[-1], shape, generator=g), torch.randn(shape, generator=g),
-            torch.randn(sessions, batch, sizes[0], generator=g), torch.zeros(shape))  # fmt: skip
+    x = torch.randn(2 * sessions, batch, sizes[0], generator=g)  # obs, then next obs
+    data = (x[:sessions], torch.randint(0, sizes[-1], shape, generator=g),
+            torch.randn(shape, generator=g), x[sessions:], torch.zeros(shape))  # fmt: skip
     torch.set_flush_denormal(True)  # as the engine's update runs
     try:
         for _ in range(20):
-            L.td_update(online, target, adam, data, 0.99)
+            L.td_update(online, target, adam, data, 0.99, joint=(joint, x))
         t0 = time.perf_counter()
         for _ in range(repeats):
-            L.td_update(online, target, adam, data, 0.99)
+            L.td_update(online, target, adam, data, 0.99, joint=(joint, x))
         return sessions * repeats / (time.perf_counter() - t0)
     finally:
         torch.set_flush_denormal(False)
