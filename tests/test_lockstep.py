@@ -153,17 +153,22 @@ def test_stacked_sessions_update_as_each_would_alone():
         np.testing.assert_allclose(a[0].numpy(), b[0].numpy(), rtol=1e-6, atol=1e-7)
 
 
-def test_the_joint_pass_gives_the_bits_of_two_passes():
-    """The engine runs the online and target networks in one batched GEMM per layer; each
-    matrix of a batched GEMM is its own product, so the gradients are bit for bit those of
-    the two separate passes."""
+@pytest.mark.parametrize("S", [1, 5])
+def test_the_joint_pass_gives_the_bits_of_two_passes(S):
+    """The engine runs the online and target networks in one batched GEMM per layer
+    (:func:`L.paired`'s layout); each matrix of a batched GEMM is its own product, so the
+    gradients are bit for bit those of the two separate passes."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        sizes, S, B = [8, 128, 128, 4], 5, 64
+        sizes, B = [8, 128, 128, 4], 64
         online = L.init_params(sizes, list(range(S)))
         target = L.init_params(sizes, list(range(10, 10 + S)))
-        weights, jo, jt = _pair(online, target)
+        weights, jo, jt = L.paired(online)
+        assert all(torch.equal(o, t) for o, t in zip(jo, jt, strict=True))  # target = a copy
+        for t, mine in zip(jt, target, strict=True):
+            t.copy_(mine)  # through the view: the target networks now differ from the online
+        assert all(torch.equal(w[S:], mine) for w, mine in zip(weights, target, strict=True))
         g = torch.Generator().manual_seed(1)
         x = torch.randn(2 * S, B, 8, generator=g)
         rest = (torch.randint(0, 4, (S, B, 1), generator=g), torch.randn(S, B, 1, generator=g))
@@ -171,7 +176,10 @@ def test_the_joint_pass_gives_the_bits_of_two_passes():
         two, loss2 = L.td_gradients(online, target, (x[:S].clone(), *rest, x[S:].clone(), dones),
                                     0.99)  # fmt: skip
         one, loss1 = L.td_gradients(jo, jt, (x[:S], *rest, x[S:], dones), 0.99,
-                                    joint=(weights, x))  # fmt: skip
+                                    ws=L.Workspace(jo, B), joint=(weights, x))  # fmt: skip
+        with pytest.raises(ValueError, match="halves"):  # a pair not laid out as one stack
+            L.td_gradients(online, target, (x[:S], *rest, x[S:], dones), 0.99,
+                           joint=(weights, x))  # fmt: skip
     finally:
         torch.set_num_threads(threads)
     assert torch.equal(loss1, loss2)
@@ -211,14 +219,20 @@ def _stacked_adam_against_alone():
     adam, solos = L.StackedAdam(stack, 1e-2), [L.StackedAdam(p, 1e-2) for p in alone]
     g = torch.Generator().manual_seed(0)
     T, F = True, False
-    # counts: 3 3 3, then 4 3 4 / 5 4 5 / 6 4 6 (apart), 6 5 6 / 6 6 6 (caught up), 7 7 7, 8 8 8
-    masks = [None] * 3 + [[T, F, T], [T, T, T], [T, F, T], [F, T, F], [F, T, F], None, None]
+    # counts: 1 1 1 / 2 2 2 (all-True mask, as the engine passes) / 3 3 3, then 4 3 4 / 5 4 5 /
+    # 6 4 6 (apart), 6 5 6 / 6 6 6 (caught up: whole-stack calls again), 7 7 7, 8 8 8
+    masks = [None, [T, T, T], None, [T, F, T], [T, T, T], [T, F, T], [F, T, F], [F, T, F],
+             [T, T, T], None]  # fmt: skip
+    calls = []
+    adam._adam = lambda *args, f=adam._adam: calls.append(1) or f(*args)
     for t, mask in enumerate(masks):
         mask = None if mask is None else np.array(mask)
         grads = [torch.randn(p.shape, generator=g) for p in stack]
+        calls.clear()
         adam.step(grads, mask)
-        if t == 7:
-            assert adam.counts.tolist() == [6, 6, 6] and adam._even
+        assert adam._even == (len(set(adam.counts.tolist())) == 1)
+        whole = t in (0, 1, 2, 8, 9)  # even counts, every session stepping
+        assert len(calls) == (2 if whole else int(mask.sum()))  # whole + sliced, or one each
         for k, solo in enumerate(solos):
             if mask is None or mask[k]:
                 solo.step([gr[k : k + 1].clone() for gr in grads])
@@ -227,6 +241,12 @@ def _stacked_adam_against_alone():
                                 strict=True):  # fmt: skip
             assert torch.equal(mine[k], theirs[0])
     assert adam.counts.tolist() == [8, 8, 8]
+    # a stack whose counts are apart, shrunk to sessions at one count, calls whole again
+    adam.step([torch.randn(p.shape, generator=g) for p in stack], np.array([T, F, F]))
+    assert not adam._even
+    kept = adam.subset([p[1:].clone() for p in stack], [1, 2])
+    assert kept._even and kept.counts.tolist() == [8, 8]
+    assert not adam.subset([p[:2].clone() for p in stack], [0, 1])._even
 
 
 # --- who acts ----------------------------------------------------------------------------------

@@ -3,11 +3,12 @@
 Every session keeps its own env, replay buffer, random generator, tutor coin (eq. 5.10),
 epsilon-greedy draw, episode boundaries and target copy; only the arithmetic is shared. The
 sessions' Q-networks (MLPs) are stacked along a leading session axis, their target copies
-behind them in the same tensors (:func:`paired`), so one ``torch.baddbmm`` per layer runs the
+behind them in the same tensors (:func:`paired`). One ``torch.baddbmm`` per layer runs the
 minibatch forward pass of every online and target network at once, one ``torch.bmm`` per
-layer and gradient the backward pass, and one elementwise Adam step updates them all. Per session that is the update stable-baselines3's
-``DQN.train`` performs (Appendix A.1: a minibatch at every step, Huber loss, gradient-norm
-clipping at 10, Adam), with the target network copied at each of the session's episode ends.
+layer and gradient the backward pass, and one elementwise Adam step updates them all. Per
+session that is the update stable-baselines3's ``DQN.train`` performs (Appendix A.1: a
+minibatch at every step, Huber loss, gradient-norm clipping at 10, Adam), with the target
+network copied at each of the session's episode ends.
 
 Who acts, per session and step, follows :class:`ctrl_bench.agents.ctdqn.CTDQN`: random actions
 before ``learning_starts``; then with probability omega the tutor, else epsilon-greedy on the
@@ -151,7 +152,8 @@ class StackedAdam:
             return
         self.counts[rows] += 1
         # sessions at different step counts (resumed, or masked before learning_starts): one
-        # call each, with its own step, until the counts are even again
+        # call each, with its own step; in the engine every session past learning_starts steps
+        # at once, so counts once apart stay apart until those sessions leave (subset)
         for s in rows:
             p, g, m, v = self._rows[s]
             self._adam(p, g, m, v, [torch.tensor(float(self.counts[s]))] * len(p))
@@ -253,6 +255,11 @@ def td_gradients(
         target_q = forward(target, next_obs, outs=ws.target)
         q = forward(online, obs, hs, ws.online)
     else:
+        if (
+            online[0].data_ptr() != joint[0][0].data_ptr()
+            or target[0].data_ptr() != joint[0][0][S:].data_ptr()
+        ):
+            raise ValueError("joint: online and target must be the halves of its weights")
         both = forward(joint[0], joint[1], hs, ws.joint)
         hs = [h[:S] for h in hs]
         q, target_q = both[:S], both[S:]
