@@ -75,13 +75,6 @@ def _as_batch(data, sessions=1):
             stack(data.rewards), stack(data.next_observations), stack(data.dones))  # fmt: skip
 
 
-def _pair(online, target):
-    """Online and target weights as the engine holds them: halves of one stack of 2S."""
-    joint = [torch.cat([o, t]) for o, t in zip(online, target, strict=True)]
-    S = online[0].shape[0]
-    return joint, [j[:S] for j in joint], [j[S:] for j in joint]
-
-
 @pytest.mark.parametrize("joint", [False, True], ids=["two-passes", "joint-pass"])
 @pytest.mark.parametrize("scale", [1.0, 100.0], ids=["unclipped", "clipped"])
 def test_one_update_matches_stable_baselines3_loss_gradients_adam_and_target(joint, scale):
@@ -91,7 +84,7 @@ def test_one_update_matches_stable_baselines3_loss_gradients_adam_and_target(joi
     target = L.from_linear(_linears(model.q_net_target))
     weights = None
     if joint:  # the engine's layout: one forward pass for both networks
-        weights, online, target = _pair(online, target)
+        weights, online, target = L.paired(online, target)
     adam = L.StackedAdam(online, 1e-3)
     for update in range(3):  # Adam's bias correction at steps 1, 2, 3
         data = model.replay_buffer.sample(16)

@@ -60,13 +60,15 @@ def init_params(sizes: list[int], seeds: list[int]) -> list[torch.Tensor]:
     return [torch.stack(ts).contiguous() for ts in zip(*per_session, strict=True)]
 
 
-def paired(online: list[torch.Tensor]) -> tuple[list, list, list]:
-    """The online networks and their target copies in one stack of 2S per parameter, the
-    online ones first: (joint, online, target), the last two views of its halves. An update
-    then runs both networks' forward passes in one ``baddbmm`` per layer (:func:`td_gradients`
-    with ``joint``); a target copy is still ``target[i][k].copy_(online[i][k])``."""
+def paired(online: list[torch.Tensor], target: list | None = None) -> tuple[list, list, list]:
+    """The online networks and their target networks (copies of the online ones when None)
+    in one stack of 2S per parameter, the online ones first: (joint, online, target), the
+    last two views of its halves. An update then runs both networks' forward passes in one
+    ``baddbmm`` per layer (:func:`td_gradients` with ``joint``); a target copy is still
+    ``target[i][k].copy_(online[i][k])``."""
     S = online[0].shape[0]
-    joint = [torch.cat([p, p]) for p in online]
+    target = online if target is None else target
+    joint = [torch.cat([o, t]) for o, t in zip(online, target, strict=True)]
     return joint, [j[:S] for j in joint], [j[S:] for j in joint]
 
 
@@ -626,9 +628,7 @@ def _train(entries, progress, store) -> Iterator[tuple]:
             live = [si for si in live if not sessions[si].done]
             for k, si in enumerate(live):
                 slot[si] = k
-            pairs = zip(online, target, strict=True)
-            joint = [torch.cat([po[keep], pt[keep]]) for po, pt in pairs]
-            online, target = [j[: len(keep)] for j in joint], [j[len(keep) :] for j in joint]
+            joint, online, target = paired([p[keep] for p in online], [p[keep] for p in target])
             adam = adam.subset(online, keep)
             online_np = [p.numpy() for p in online]
         # 5. one gradient step for every session that stored a transition past learning_starts
