@@ -22,7 +22,8 @@ stack is full throughout, and one evaluation is inside the time): near the regim
 full-scale table, whose lander sessions (E = 1000) keep the stack nearly full (the committed
 run's 12, of 0.53-0.72 million steps each, would have kept 10.5 in one stack on average; its
 two stacks of 6 kept 5.4 and 5.65).
-Side by side in one process, alternating, medians over the repeats; then the bound the fast
+Side by side in one process, alternating, medians over the repeats (after one short untimed
+run of each engine, which loads what a first run loads); then the bound the fast
 engine sits under: the GEMM FLOPs of one update at this machine's measured batched-GEMM rate.
 """
 
@@ -137,6 +138,8 @@ def main() -> None:
     stacks = (3, 6, 12)
     kinds = [("gym", 1), ("gym-flushed", 1)] + [("fast", s) for s in stacks]
     rates: dict = {k: [] for k in kinds}
+    for engine, s in (("gym", 1), ("fast", 3)):  # untimed: imports, numba's kernels, allocator
+        rate(engine, s, 1, 50)
     occupancy: dict = {("fast", s): [] for s in stacks}
     for _ in range(args.repeats):
         for engine, s in kinds:

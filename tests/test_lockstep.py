@@ -123,7 +123,9 @@ def test_one_update_matches_stable_baselines3_loss_gradients_adam_and_target(joi
             for pt, po in zip(target, online, strict=True):
                 pt[0].copy_(po[0])
             for mine, ref in zip(target, L.from_linear(_linears(model.q_net_target)), strict=True):
-                np.testing.assert_array_equal(mine.numpy(), ref.numpy())
+                np.testing.assert_allclose(mine.numpy(), ref.numpy(), rtol=0, atol=1e-6)
+            for pt, po in zip(target, online, strict=True):  # the copy itself: bit for bit
+                assert torch.equal(pt, po)
 
 
 class _Grad:

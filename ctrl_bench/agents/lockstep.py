@@ -5,7 +5,10 @@ epsilon-greedy draw, episode boundaries and target copy; only the arithmetic is 
 sessions' Q-networks (MLPs) are stacked along a leading session axis, their target copies
 behind them in the same tensors (:func:`paired`). One ``torch.baddbmm`` per layer runs the
 minibatch forward pass of every online and target network at once, one ``torch.bmm`` per
-layer and gradient the backward pass, and one elementwise Adam step updates them all. Per
+layer and gradient the backward pass's products; the TD targets, the loss's gradient, the
+ReLUs' backward with the biases' gradients and the norm clipping run in numba loops over the
+stacks (a few calls in place of some forty small torch ones), and one elementwise Adam step
+updates them all. Per
 session that is the update stable-baselines3's ``DQN.train`` performs (Appendix A.1: a
 minibatch at every step, Huber loss, gradient-norm clipping at 10, Adam), with the target
 network copied at each of the session's episode ends.
@@ -31,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from numba import njit
 
 from ctrl_bench import records
 from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
@@ -203,7 +207,8 @@ def forward(params, x: torch.Tensor, keep: list | None = None, outs: list | None
 
 class Workspace:
     """The update's intermediate tensors, allocated once per stack: the forward passes'
-    layer outputs, the backward's input gradients and the few (S, B, 1) columns. Writing
+    layer outputs, the backward's input gradients, the loss's gradient and the TD errors
+    (with numpy views of the last three for the compiled loops). Writing
     into them (``out=``) runs the same kernels as allocating new ones, without the
     allocator's cost on every step."""
 
@@ -216,12 +221,88 @@ class Workspace:
         self.online = [new(S, B, n) for n in widths]
         self.joint = [new(2 * S, B, n) for n in widths]  # both networks' passes in one
         self.back = [new(S, B, w.shape[1]) for w in online[2::2]]  # dL/d(input), i > 0
-        self.next_q, self.y, self.diff = (new(S, B, 1) for _ in range(3))
+        self.diff = new(S, B, 1)  # Q(x, a) - y, for the loss
         self.dq = new(S, B, widths[-1])
+        # numpy views of the same memory, for the compiled loops
+        self.diff_np, self.dq_np = self.diff.numpy(), self.dq.numpy()
+        self.back_np = [t.numpy() for t in self.back]
 
     def fits(self, online: list[torch.Tensor], batch_size: int) -> bool:
         widths = tuple(w.shape[2] for w in online[0::2])
         return self.shape == (online[0].shape[0], batch_size, widths)
+
+
+# --- the update's compiled loops ----------------------------------------------------------
+# Each works on one session's rows at a time, in a fixed order, so a session's bits do not
+# depend on the sessions beside it in the stack.
+
+
+@njit(cache=True)
+def _td_head(q, target_q, actions, rewards, dones, gamma, diff, dq, grad_b):
+    """The TD targets and the Huber loss's gradient at the Q-values, per session s and
+    minibatch row b: y = r + gamma (1 - done) max_a' Q_target(x', a'); diff = Q(x, a) - y
+    (written for the loss); dq = dL/dQ, clamp(diff, -1, 1) / B at the action taken and 0
+    elsewhere (smooth L1, mean over the minibatch); grad_b = the last bias's gradient, dq
+    summed over the minibatch. ``actions`` may be any number type (the replay rows' float
+    column, or int64)."""
+    S, B, A = q.shape
+    g = np.float32(gamma)
+    one, n = np.float32(1.0), np.float32(B)
+    for s in range(S):
+        grad_b[s, 0, :] = 0.0
+        for b in range(B):
+            m = target_q[s, b, 0]
+            for k in range(1, A):
+                if target_q[s, b, k] > m:
+                    m = target_q[s, b, k]
+            y = rewards[s, b, 0] + (one - dones[s, b, 0]) * m * g
+            a = int(actions[s, b, 0])
+            e = q[s, b, a] - y
+            diff[s, b, 0] = e
+            dq[s, b, :] = 0.0
+            e = min(max(e, -one), one) / n
+            dq[s, b, a] = e
+            grad_b[s, 0, a] += e
+
+
+@njit(cache=True)
+def _relu_back(back, h, grad_b):
+    """Through a ReLU, in place: back (dL/dh) set to 0 where the layer's output h is not
+    positive; grad_b = that layer's bias gradient, the result summed over the minibatch."""
+    S, B, H = back.shape
+    for s in range(S):
+        grad_b[s, 0, :] = 0.0
+        for b in range(B):
+            for j in range(H):
+                v = back[s, b, j] if h[s, b, j] > 0.0 else np.float32(0.0)
+                back[s, b, j] = v
+                grad_b[s, 0, j] += v
+
+
+@njit(cache=True, fastmath={"reassoc"})  # the sum's order may change, vectorised; fixed per size
+def _sum_squares(x):
+    acc = 0.0
+    for i in range(x.size):
+        v = np.float64(x[i])
+        acc += v * v
+    return acc
+
+
+@njit(cache=True)
+def _clip_grad_norm(grads, max_norm):
+    """torch.nn.utils.clip_grad_norm_ per session, in place: every gradient of session s
+    times min(1, max_norm / (norm + 1e-6)), norm the 2-norm of all of them (summed in double);
+    left as they are where the factor is 1 (a NaN norm leaves NaN gradients, as torch's)."""
+    S = grads[0].shape[0]
+    for s in range(S):
+        total = 0.0
+        for g in grads:
+            total += _sum_squares(g[s].ravel())
+        coef = np.float32(max_norm / (np.sqrt(total) + 1e-6))
+        if coef < 1.0:
+            for g in grads:
+                mine = g[s]
+                mine *= coef
 
 
 @torch.no_grad()
@@ -265,29 +346,22 @@ def td_gradients(
         both = forward(joint[0], joint[1], hs, ws.joint)
         hs = [h[:S] for h in hs]
         q, target_q = both[:S], both[S:]
-    next_q = torch.amax(target_q, dim=2, keepdim=True, out=ws.next_q)
-    y = torch.addcmul(rewards, torch.rsub(dones, 1), next_q, value=gamma, out=ws.y)
-    diff = torch.gather(q, 2, actions, out=ws.diff).sub_(y)
-    batch_size = diff.shape[1]
+    grads = out if out is not None else [torch.empty_like(p) for p in online]
+    # the loss's gradient at q (and the last bias's), then back through the layers: the
+    # weights' gradients by batched GEMMs, the ReLUs and the biases' sums in compiled loops
+    _td_head(q.numpy(), target_q.numpy(), actions.numpy(), rewards.numpy(), dones.numpy(),
+             gamma, ws.diff_np, ws.dq_np, grads[-1].numpy())  # fmt: skip
     loss = None
     if need_loss:
-        loss = torch.nn.functional.smooth_l1_loss(diff, torch.zeros_like(diff), reduction="none")
-        loss = loss.mean(dim=(1, 2))
-    dq = ws.dq.zero_().scatter_(2, actions, diff.clamp_(-1.0, 1.0).div_(batch_size))
-    grads = out if out is not None else [torch.empty_like(p) for p in online]
-    d = dq
+        loss = torch.nn.functional.smooth_l1_loss(ws.diff, torch.zeros_like(ws.diff),
+                                                  reduction="none").mean(dim=(1, 2))  # fmt: skip
+    d = ws.dq
     for i in range(n_layers - 1, -1, -1):
         torch.bmm(hs[i].transpose(1, 2), d, out=grads[2 * i])
-        torch.sum(d, dim=1, keepdim=True, out=grads[2 * i + 1])
         if i > 0:  # through the ReLU: the gradient where the layer's output was positive
-            back = torch.bmm(d, online[2 * i].transpose(1, 2), out=ws.back[i - 1])
-            d = torch.ops.aten.threshold_backward.grad_input(back, hs[i], 0.0, grad_input=back)
-    norms = torch.stack([torch.linalg.vector_norm(g.view(S, -1), dim=1) for g in grads])
-    # max_norm / (norm + 1e-6) as torch computes it (the reciprocal, times max_norm)
-    coef = torch.linalg.vector_norm(norms, dim=0).add_(1e-6).reciprocal_().mul_(MAX_GRAD_NORM)
-    coef = coef.clamp_(max=1.0).view(S, 1, 1)
-    if not bool(torch.all(coef == 1.0)):  # else a product by one, bit for bit g: skipped
-        torch._foreach_mul_(grads, [coef] * len(grads))  # each g.mul_(coef), in one call
+            d = torch.bmm(d, online[2 * i].transpose(1, 2), out=ws.back[i - 1])
+            _relu_back(ws.back_np[i - 1], hs[i].numpy(), grads[2 * i - 1].numpy())
+    _clip_grad_norm(tuple(g.numpy() for g in grads), MAX_GRAD_NORM)
     return grads, loss
 
 
@@ -643,13 +717,10 @@ def _train(entries, progress, store) -> Iterator[tuple]:
             idx += np.array(live)[:, None] * cap  # rows of buf_rows
             got = torch.from_numpy(buf_rows.take(idx.ravel(), axis=0)).view(*idx.shape, -1)
             x = torch.cat([got[..., :d], got[..., d:ACT]])  # obs, then next obs
-            batch = (
-                x[: len(live)],
-                got[..., ACT : ACT + 1].long(),
-                got[..., REW : REW + 1].contiguous(),
-                x[len(live) :],
-                got[..., DONE : DONE + 1].contiguous(),
-            )
+            # actions, rewards and dones as the rows hold them (views; the update's loop
+            # reads the float action as an index)
+            batch = (x[: len(live)], got[..., ACT : ACT + 1], got[..., REW : REW + 1],
+                     x[len(live) :], got[..., DONE : DONE + 1])  # fmt: skip
             # Adam's second moments decay into denormal floats, where the CPU's arithmetic is
             # several times slower: flushed to zero for the update only (the env, the tutor and
             # the greedy actions run with torch's default)
