@@ -182,6 +182,64 @@ def test_the_joint_pass_gives_the_bits_of_two_passes(S):
         assert torch.equal(a, b)
 
 
+@pytest.mark.parametrize("scale", [1e-3, 1.0, 30.0], ids=["unclipped", "near", "clipped"])
+def test_the_compiled_clipping_is_torchs_per_session_and_keeps_nan_and_inf(scale):
+    """:func:`L._clip_grad_norm` against ``torch.nn.utils.clip_grad_norm_`` on each session's
+    gradients alone: to float32 rounding where it clips, bit for bit where it does not (a
+    factor of one is skipped, as the torch path skipped it); a NaN gradient makes all of its
+    session's NaN (its weights then turn NaN and the session stops), an infinite one zeroes
+    the others and goes NaN itself, as in torch."""
+    S, shapes = 4, [(8, 16), (1, 16), (16, 4), (1, 4)]
+    g = torch.Generator().manual_seed(3)
+    grads = [scale * torch.randn(S, *sh, generator=g) for sh in shapes]
+    grads[0][2, 0, 0] = float("nan")  # session 2: a NaN gradient
+    grads[1][3, 0, 5] = float("inf")  # session 3: an infinite one
+    ref = [[t[s].clone().requires_grad_() for t in grads] for s in range(S)]
+    for s in range(S):
+        for p in ref[s]:
+            p.grad = p.detach().clone()
+        torch.nn.utils.clip_grad_norm_(ref[s], L.MAX_GRAD_NORM)
+    before = [t.clone() for t in grads]
+    L._clip_grad_norm(tuple(t.numpy() for t in grads), L.MAX_GRAD_NORM)
+    for s in range(S):
+        for mine, p, old in zip((t[s] for t in grads), ref[s], (t[s] for t in before),
+                                strict=True):  # fmt: skip
+            np.testing.assert_allclose(mine.numpy(), p.grad.numpy(), rtol=1e-6, atol=0)
+            if s < 2 and scale < 1.0:  # nothing to clip: the very same bits
+                assert torch.equal(mine, old)
+    assert all(torch.isnan(t[2]).all() for t in grads)  # NaN norm: NaN factor, as torch's
+    assert torch.isnan(grads[1][3, 0, 5]) and not grads[0][3].any()  # inf: factor 0, inf * 0
+
+
+def test_the_td_head_reads_float_actions_as_their_indices():
+    """The engine hands the update the replay rows' float action column (a strided view);
+    it must give the bits of the int64 actions the unit tests use."""
+    S, B, A = 3, 16, 4
+    g = torch.Generator().manual_seed(4)
+    q, tq = torch.randn(S, B, A, generator=g), torch.randn(S, B, A, generator=g)
+    rows = torch.zeros(S, B, 3)  # action, reward, done columns, as in a replay row
+    rows[..., 0] = torch.randint(0, A, (S, B), generator=g).float()
+    rows[..., 1] = torch.randn(S, B, generator=g)
+    rows[..., 2] = (torch.rand(S, B, generator=g) < 0.2).float()
+    outs = []
+    for actions in (rows[..., 0:1], rows[..., 0:1].long()):
+        diff, dq, gb = np.empty((S, B, 1), np.float32), np.empty((S, B, A), np.float32), \
+            np.empty((S, 1, A), np.float32)  # fmt: skip
+        L._td_head(q.numpy(), tq.numpy(), actions.numpy(), rows[..., 1:2].numpy(),
+                   rows[..., 2:3].numpy(), 0.99, diff, dq, gb)  # fmt: skip
+        outs.append((diff, dq, gb))
+    for a, b in zip(*outs, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # and the arithmetic itself: y = r + gamma (1 - done) max Q', the Huber gradient / B
+    act = rows[..., 0].long()
+    y = rows[..., 1] + 0.99 * (1 - rows[..., 2]) * tq.amax(dim=2)
+    e = q.gather(2, act[..., None])[..., 0] - y
+    np.testing.assert_allclose(outs[0][0][..., 0], e.numpy(), rtol=1e-6, atol=1e-6)
+    want = torch.zeros(S, B, A).scatter_(2, act[..., None], e.clamp(-1, 1)[..., None] / B)
+    np.testing.assert_allclose(outs[0][1], want.numpy(), rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(outs[0][2], want.sum(dim=1, keepdim=True).numpy(), atol=1e-6)
+
+
 def test_a_masked_session_keeps_its_weights_moments_and_step():
     params = L.init_params([4, 8, 2], [1, 2])
     before = [p.clone() for p in params]

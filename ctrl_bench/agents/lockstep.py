@@ -292,14 +292,14 @@ def _sum_squares(x):
 def _clip_grad_norm(grads, max_norm):
     """torch.nn.utils.clip_grad_norm_ per session, in place: every gradient of session s
     times min(1, max_norm / (norm + 1e-6)), norm the 2-norm of all of them (summed in double);
-    left as they are where the factor is 1 (a NaN norm leaves NaN gradients, as torch's)."""
+    left as they are where the factor is 1; a NaN norm makes them all NaN, as torch's does."""
     S = grads[0].shape[0]
     for s in range(S):
         total = 0.0
         for g in grads:
             total += _sum_squares(g[s].ravel())
         coef = np.float32(max_norm / (np.sqrt(total) + 1e-6))
-        if coef < 1.0:
+        if not coef >= 1.0:  # below one, or NaN
             for g in grads:
                 mine = g[s]
                 mine *= coef
