@@ -110,10 +110,11 @@ def update_rate(sizes: list[int], batch: int, sessions: int, repeats: int = 300)
     joint, online, target = L.paired(L.init_params(sizes, list(range(sessions))))
     adam = L.StackedAdam(online, 1e-4)
     g = torch.Generator().manual_seed(0)
-    shape = (sessions, batch, 1)
     x = torch.randn(2 * sessions, batch, sizes[0], generator=g)  # obs, then next obs
-    data = (x[:sessions], torch.randint(0, sizes[-1], shape, generator=g),
-            torch.randn(shape, generator=g), x[sessions:], torch.zeros(shape))  # fmt: skip
+    rows = torch.zeros(sessions, batch, 3)  # action, reward, done: views, as the engine's
+    rows[..., 0] = torch.randint(0, sizes[-1], (sessions, batch), generator=g).float()
+    rows[..., 1] = torch.randn(sessions, batch, generator=g)
+    data = (x[:sessions], rows[..., 0:1], rows[..., 1:2], x[sessions:], rows[..., 2:3])
     torch.set_flush_denormal(True)  # as the engine's update runs
     try:
         for _ in range(20):

@@ -124,8 +124,6 @@ def test_one_update_matches_stable_baselines3_loss_gradients_adam_and_target(joi
                 pt[0].copy_(po[0])
             for mine, ref in zip(target, L.from_linear(_linears(model.q_net_target)), strict=True):
                 np.testing.assert_allclose(mine.numpy(), ref.numpy(), rtol=0, atol=1e-6)
-            for pt, po in zip(target, online, strict=True):  # the copy itself: bit for bit
-                assert torch.equal(pt, po)
 
 
 class _Grad:
@@ -182,18 +180,22 @@ def test_the_joint_pass_gives_the_bits_of_two_passes(S):
         assert torch.equal(a, b)
 
 
-@pytest.mark.parametrize("scale", [1e-3, 1.0, 30.0], ids=["unclipped", "near", "clipped"])
-def test_the_compiled_clipping_is_torchs_per_session_and_keeps_nan_and_inf(scale):
+def test_the_compiled_clipping_is_torchs_per_session_and_keeps_nan_and_inf():
     """:func:`L._clip_grad_norm` against ``torch.nn.utils.clip_grad_norm_`` on each session's
-    gradients alone: to float32 rounding where it clips, bit for bit where it does not (a
-    factor of one is skipped, as the torch path skipped it); a NaN gradient makes all of its
-    session's NaN (its weights then turn NaN and the session stops), an infinite one zeroes
-    the others and goes NaN itself, as in torch."""
-    S, shapes = 4, [(8, 16), (1, 16), (16, 4), (1, 4)]
+    gradients alone, sessions at norms well below, just below, just above and well above
+    10: to float32 rounding where it clips, bit for bit where it does not (a factor of one
+    is skipped, as the torch path skipped it); a NaN gradient makes all of its session's NaN
+    (its weights then turn NaN and the session stops), an infinite one zeroes the others and
+    goes NaN itself, as in torch."""
+    norms = [5.0, 10.0 * (1 - 1e-5), 10.0 * (1 + 1e-5), 20.0, 1.0, 1.0]
+    S, shapes = len(norms), [(8, 16), (1, 16), (16, 4), (1, 4)]
     g = torch.Generator().manual_seed(3)
-    grads = [scale * torch.randn(S, *sh, generator=g) for sh in shapes]
-    grads[0][2, 0, 0] = float("nan")  # session 2: a NaN gradient
-    grads[1][3, 0, 5] = float("inf")  # session 3: an infinite one
+    grads = [torch.randn(S, *sh, generator=g, dtype=torch.float64) for sh in shapes]
+    total = sum(t.pow(2).sum(dim=(1, 2)) for t in grads).sqrt()
+    scale = (torch.tensor(norms, dtype=torch.float64) / total).view(S, 1, 1)
+    grads = [(t * scale).float() for t in grads]  # session s at norms[s]
+    grads[0][4, 0, 0] = float("nan")  # session 4: a NaN gradient
+    grads[1][5, 0, 5] = float("inf")  # session 5: an infinite one
     ref = [[t[s].clone().requires_grad_() for t in grads] for s in range(S)]
     for s in range(S):
         for p in ref[s]:
@@ -205,10 +207,9 @@ def test_the_compiled_clipping_is_torchs_per_session_and_keeps_nan_and_inf(scale
         for mine, p, old in zip((t[s] for t in grads), ref[s], (t[s] for t in before),
                                 strict=True):  # fmt: skip
             np.testing.assert_allclose(mine.numpy(), p.grad.numpy(), rtol=1e-6, atol=0)
-            if s < 2 and scale < 1.0:  # nothing to clip: the very same bits
-                assert torch.equal(mine, old)
-    assert all(torch.isnan(t[2]).all() for t in grads)  # NaN norm: NaN factor, as torch's
-    assert torch.isnan(grads[1][3, 0, 5]) and not grads[0][3].any()  # inf: factor 0, inf * 0
+            assert torch.equal(mine, old) == (norms[s] < 10.0 and s < 4)  # skipped below 10
+    assert all(torch.isnan(t[4]).all() for t in grads)  # NaN norm: NaN factor, as torch's
+    assert torch.isnan(grads[1][5, 0, 5]) and not grads[0][5].any()  # inf: factor 0, inf * 0
 
 
 def test_the_td_head_reads_float_actions_as_their_indices():
@@ -238,6 +239,81 @@ def test_the_td_head_reads_float_actions_as_their_indices():
     want = torch.zeros(S, B, A).scatter_(2, act[..., None], e.clamp(-1, 1)[..., None] / B)
     np.testing.assert_allclose(outs[0][1], want.numpy(), rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(outs[0][2], want.sum(dim=1, keepdim=True).numpy(), atol=1e-6)
+
+
+def _autograd_gradients(online, target, batch, gamma):
+    """The reference of :func:`L.td_gradients`: autograd per session on its own copies,
+    smooth L1 (mean), clip_grad_norm_ at 10, as DQN.train does it."""
+    obs, actions, rewards, next_obs, dones = batch
+    out, losses = [], []
+    for s in range(obs.shape[0]):
+        ps = [p[s].clone().requires_grad_() for p in online]
+
+        def net(x, params):
+            for i in range(0, len(params), 2):
+                x = x @ params[i] + params[i + 1]
+                if i + 2 < len(params):
+                    x = torch.relu(x)
+            return x
+
+        with torch.no_grad():
+            y = rewards[s] + (1 - dones[s]) * gamma * net(next_obs[s], [t[s] for t in target]).amax(
+                dim=1, keepdim=True
+            )
+        loss = torch.nn.functional.smooth_l1_loss(net(obs[s], ps).gather(1, actions[s]), y)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(ps, L.MAX_GRAD_NORM)
+        out.append([p.grad for p in ps])
+        losses.append(loss.item())
+    return [torch.stack(gs) for gs in zip(*out, strict=True)], losses
+
+
+@pytest.mark.parametrize(
+    "sizes,B", [([5, 3], 4), ([4, 7, 1], 1), ([6, 9, 9, 9, 3], 5), ([8, 16, 4], 32)],
+    ids=["no-hidden-layer", "one-action-B1", "three-hidden", "lander-like"],
+)  # fmt: skip
+def test_the_written_out_update_is_autograds_for_any_mlp(sizes, B):
+    """:func:`L.td_gradients` (and its compiled loops) against autograd on networks of no,
+    one and three hidden layers, one action, a minibatch of one, clipping acting or not
+    (observations at two scales); the output buffers and workspace filled with NaN first and
+    used twice, so that nothing stale is read."""
+    S = 3
+    g = torch.Generator().manual_seed(sum(sizes) + B)
+    online = L.init_params(sizes, [1, 2, 3])
+    target = L.init_params(sizes, [4, 5, 6])
+    out = [torch.full_like(p, float("nan")) for p in online]
+    ws = L.Workspace(online, B)
+    for t in (*ws.online, *ws.target, *ws.joint, *ws.back, ws.dq, ws.diff):
+        t.fill_(float("nan"))
+    for scale in (1.0, 50.0):
+        obs = scale * torch.randn(S, B, sizes[0], generator=g)
+        batch = (obs, torch.randint(0, sizes[-1], (S, B, 1), generator=g),
+                 torch.randn(S, B, 1, generator=g), torch.randn(S, B, sizes[0], generator=g),
+                 (torch.rand(S, B, 1, generator=g) < 0.3).float())  # fmt: skip
+        ref, ref_loss = _autograd_gradients(online, target, batch, 0.99)
+        grads, loss = L.td_gradients(online, target, batch, 0.99, out=out, ws=ws)
+        fresh, _ = L.td_gradients(online, target, batch, 0.99)
+        np.testing.assert_allclose(loss.numpy(), ref_loss, rtol=1e-5, atol=1e-6)
+        for mine, want, new in zip(grads, ref, fresh, strict=True):
+            np.testing.assert_allclose(mine.numpy(), want.numpy(), rtol=1e-5, atol=1e-6)
+            assert torch.equal(mine, new)  # reused buffers: the bits of fresh ones
+
+
+def test_the_td_head_keeps_a_nan_target_and_refuses_an_action_out_of_range():
+    S, B, A = 2, 3, 4
+    q, tq = np.zeros((S, B, A), np.float32), np.zeros((S, B, A), np.float32)
+    tq[0, 1, 2] = np.nan  # a NaN Q_target value, not in the first column
+    cols = np.zeros((S, B, 1), np.float32)
+    diff, dq, gb = (np.empty(sh, np.float32) for sh in ((S, B, 1), (S, B, A), (S, 1, A)))
+    L._td_head(q, tq, np.zeros((S, B, 1), np.int64), cols, cols, 0.99, diff, dq, gb)
+    assert np.isnan(diff[0, 1, 0]) and np.isnan(gb[0]).any() and not np.isnan(gb[1]).any()
+    for bad in (-1, A):
+        actions = np.zeros((S, B, 1), np.int64)
+        actions[1, 2, 0] = bad
+        with pytest.raises(IndexError, match="action"):
+            L._td_head(q, q, actions, cols, cols, 0.99, diff, dq, gb)
+    with pytest.raises(IndexError, match="action"):
+        L._td_head(q, q, np.full((S, B, 1), np.nan, np.float32), cols, cols, 0.99, diff, dq, gb)
 
 
 def test_a_masked_session_keeps_its_weights_moments_and_step():

@@ -240,11 +240,12 @@ class Workspace:
 @njit(cache=True)
 def _td_head(q, target_q, actions, rewards, dones, gamma, diff, dq, grad_b):
     """The TD targets and the Huber loss's gradient at the Q-values, per session s and
-    minibatch row b: y = r + gamma (1 - done) max_a' Q_target(x', a'); diff = Q(x, a) - y
-    (written for the loss); dq = dL/dQ, clamp(diff, -1, 1) / B at the action taken and 0
-    elsewhere (smooth L1, mean over the minibatch); grad_b = the last bias's gradient, dq
-    summed over the minibatch. ``actions`` may be any number type (the replay rows' float
-    column, or int64)."""
+    minibatch row b: y = r + gamma (1 - done) max_a' Q_target(x', a') (a NaN among the
+    Q_target values gives a NaN max, as torch's); diff = Q(x, a) - y (written for the loss);
+    dq = dL/dQ, clamp(diff, -1, 1) / B at the action taken and 0 elsewhere (smooth L1, mean
+    over the minibatch); grad_b = the last bias's gradient, dq summed over the minibatch.
+    ``actions``: whole numbers in [0, A) of any number type (the replay rows' float column,
+    or int64); one outside raises IndexError, as torch's gather would."""
     S, B, A = q.shape
     g = np.float32(gamma)
     one, n = np.float32(1.0), np.float32(B)
@@ -253,33 +254,38 @@ def _td_head(q, target_q, actions, rewards, dones, gamma, diff, dq, grad_b):
         for b in range(B):
             m = target_q[s, b, 0]
             for k in range(1, A):
-                if target_q[s, b, k] > m:
-                    m = target_q[s, b, k]
+                v = target_q[s, b, k]
+                if v > m or v != v:  # once NaN, m stays NaN
+                    m = v
             y = rewards[s, b, 0] + (one - dones[s, b, 0]) * m * g
-            a = int(actions[s, b, 0])
+            act = actions[s, b, 0]
+            if not (act >= 0 and act < A):  # also NaN: no index out of this row
+                raise IndexError("td_gradients: an action outside [0, n_actions)")
+            a = int(act)
             e = q[s, b, a] - y
             diff[s, b, 0] = e
             dq[s, b, :] = 0.0
-            e = min(max(e, -one), one) / n
+            e = min(max(e, -one), one) / n  # NaN stays NaN (e is max's and min's first)
             dq[s, b, a] = e
             grad_b[s, 0, a] += e
 
 
 @njit(cache=True)
 def _relu_back(back, h, grad_b):
-    """Through a ReLU, in place: back (dL/dh) set to 0 where the layer's output h is not
-    positive; grad_b = that layer's bias gradient, the result summed over the minibatch."""
+    """Through a ReLU, in place: back (dL/dh) set to 0 where the layer's output h is at or
+    below 0 (a NaN h passes it, as torch's threshold_backward); grad_b = that layer's bias
+    gradient, the result summed over the minibatch."""
     S, B, H = back.shape
     for s in range(S):
         grad_b[s, 0, :] = 0.0
         for b in range(B):
             for j in range(H):
-                v = back[s, b, j] if h[s, b, j] > 0.0 else np.float32(0.0)
+                v = np.float32(0.0) if h[s, b, j] <= 0.0 else back[s, b, j]
                 back[s, b, j] = v
                 grad_b[s, 0, j] += v
 
 
-@njit(cache=True, fastmath={"reassoc"})  # the sum's order may change, vectorised; fixed per size
+@njit(cache=True, fastmath={"reassoc"})  # the sum vectorised: its order fixed per size and CPU
 def _sum_squares(x):
     acc = 0.0
     for i in range(x.size):
@@ -292,7 +298,9 @@ def _sum_squares(x):
 def _clip_grad_norm(grads, max_norm):
     """torch.nn.utils.clip_grad_norm_ per session, in place: every gradient of session s
     times min(1, max_norm / (norm + 1e-6)), norm the 2-norm of all of them (summed in double);
-    left as they are where the factor is 1; a NaN norm makes them all NaN, as torch's does."""
+    left as they are where the factor is 1; a NaN norm makes them all NaN, as torch's does.
+    (torch sums in float: a norm beyond float32's range, some 1.8e19, is inf there and
+    zeroes the gradients, where this one still scales them.)"""
     S = grads[0].shape[0]
     for s in range(S):
         total = 0.0
@@ -318,8 +326,9 @@ def td_gradients(
 ):
     """Every stacked session's DQN gradient on its own minibatch, and its loss: the forward
     and the backward pass written out (no autograd: the same arithmetic in fewer calls).
-    ``batch``: obs (S, B, d), actions (S, B, 1) int64, rewards (S, B, 1), next_obs, dones
-    (S, B, 1) (1 where the episode terminated, not where the time limit cut it). As
+    ``batch``: CPU float32 tensors obs (S, B, d), actions (S, B, 1) (whole numbers, int64 or
+    float), rewards (S, B, 1), next_obs, dones (S, B, 1) (1 where the episode terminated,
+    not where the time limit cut it). As
     ``DQN.train``: target r + (1 - done) gamma max_a Q_target(x', a), Huber loss (mean over
     the minibatch); gradients clipped to norm 10 per session. ``out``: tensors shaped as
     ``online`` to write the gradients into; ``ws``: a :class:`Workspace` of this stack for the
