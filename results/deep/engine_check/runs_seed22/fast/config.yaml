@@ -53,4 +53,4 @@ jobs: null
 session: null
 checkpoint_every: 0
 fresh: false
-out: /work/main/runs/engine_check3/fast
+out: /tmp/rt/ec/runs_seed22/fast

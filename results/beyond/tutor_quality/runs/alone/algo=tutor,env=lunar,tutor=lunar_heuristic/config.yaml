@@ -33,4 +33,4 @@ jobs: null
 session: null
 checkpoint_every: 0
 fresh: false
-out: /work/main/runs/tutor_quality/alone/algo=tutor,env=lunar,tutor=lunar_heuristic
+out: /tmp/rt/tq/alone/algo=tutor,env=lunar,tutor=lunar_heuristic

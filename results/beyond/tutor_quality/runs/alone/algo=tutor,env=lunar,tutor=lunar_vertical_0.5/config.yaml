@@ -43,4 +43,4 @@ jobs: null
 session: null
 checkpoint_every: 0
 fresh: false
-out: /work/main/runs/tutor_quality/alone/algo=tutor,env=lunar,tutor=lunar_vertical_0.5
+out: /tmp/rt/tq/alone/algo=tutor,env=lunar,tutor=lunar_vertical_0.5

@@ -40,4 +40,4 @@ jobs: null
 session: null
 checkpoint_every: 0
 fresh: false
-out: /work/main/runs/tutor_quality/ctdqn/tutor=lunar_heuristic
+out: /tmp/rt/tq/ctdqn/tutor=lunar_heuristic

@@ -50,4 +50,4 @@ jobs: null
 session: null
 checkpoint_every: 0
 fresh: false
-out: /work/main/runs/tutor_quality/ctdqn/tutor=lunar_vertical_0.25
+out: /tmp/rt/tq/ctdqn/tutor=lunar_vertical_0.25

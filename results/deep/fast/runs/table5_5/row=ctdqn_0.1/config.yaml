@@ -53,4 +53,4 @@ jobs: null
 session: null
 checkpoint_every: 0
 fresh: false
-out: /work/main/runs/deep_fast/table5_5/row=ctdqn_0.1
+out: /tmp/rt/deep_fast/table5_5/row=ctdqn_0.1

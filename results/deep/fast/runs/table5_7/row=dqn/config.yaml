@@ -50,4 +50,4 @@ jobs: null
 session: null
 checkpoint_every: 0
 fresh: false
-out: /work/main/runs/deep_fast2/table5_7/row=dqn
+out: /tmp/rt/deep_fast/table5_7/row=dqn
