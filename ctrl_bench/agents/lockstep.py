@@ -8,10 +8,9 @@ minibatch forward pass of every online and target network at once, one ``torch.b
 layer and gradient the backward pass's products; the TD targets, the loss's gradient, the
 ReLUs' backward with the biases' gradients and the norm clipping run in numba loops over the
 stacks (a few calls in place of some forty small torch ones), and one elementwise Adam step
-updates them all. Per
-session that is the update stable-baselines3's ``DQN.train`` performs (Appendix A.1: a
-minibatch at every step, Huber loss, gradient-norm clipping at 10, Adam), with the target
-network copied at each of the session's episode ends.
+updates them all. Per session that is the update stable-baselines3's ``DQN.train`` performs
+(Appendix A.1: a minibatch at every step, Huber loss, gradient-norm clipping at 10, Adam),
+with the target network copied at each of the session's episode ends.
 
 Who acts, per session and step, follows :class:`ctrl_bench.agents.ctdqn.CTDQN`: random actions
 before ``learning_starts``; then with probability omega the tutor, else epsilon-greedy on the
