@@ -9,7 +9,9 @@ root seeds. Per metric (E_t, J_avg, J^pi_g): both means and stds, Welch's p and 
 interval of fast - gym, and whether the check holds: p > 0.05 and the interval inside +-10%
 of the reference's mean. On the first 10 sessions of the first folder (S = 10: the seeds of a
 run of 10), on the first folder whole, and on all folders pooled; with the smallest S at which
-two engines of equal means and the measured spreads would give an interval that narrow. Then,
+two engines of equal means and the measured spreads would give an interval that narrow. With
+several folders, the check itself at S = 10 is measured: how often it holds between disjoint
+groups of 10 sessions of one engine (the reference against itself) and of the two. Then,
 on the pooled sessions, a reading the mean cannot give where a few sessions fail: the medians,
 the bootstrap interval of their difference against +-10% of the reference's median, and the
 sessions whose greedy policy fails (J^pi_g below -1000: it never holds the pendulum up).
@@ -42,6 +44,58 @@ def per_session(run) -> dict[str, np.ndarray]:
     return {k: np.asarray(v, dtype=float) for k, v in out.items()}
 
 
+def check(a: np.ndarray, b: np.ndarray) -> tuple:
+    """The issue's check of a against the reference b (no NaN in either): (Welch p, the 95%
+    Welch interval of mean(a) - mean(b), +-10% of b's mean, whether p > 0.05 and the interval
+    lies within that)."""
+    p = float(st.ttest_ind(a, b, equal_var=False).pvalue)
+    ci = stats.welch_ci(a, b)
+    tol = 0.1 * abs(b.mean())
+    return p, ci, tol, bool(p > 0.05 and ci is not None and -tol <= ci[0] and ci[1] <= tol)
+
+
+def groups(d: dict, size: int) -> list[dict]:
+    """Consecutive, disjoint groups of ``size`` sessions (a remainder is left out)."""
+    n = len(d["J_avg"]) // size
+    return [{k: v[i * size : (i + 1) * size] for k, v in d.items()} for i in range(n)]
+
+
+def calibration(ref_parts: list[dict], fast_parts: list[dict], size: int = 10) -> list[str]:
+    """How often the check holds at S = ``size`` between disjoint groups of sessions: the
+    reference against itself, the fast engine against itself, and fast against the
+    reference. Every ordered pair of distinct groups counts once, its second group as the
+    reference; the pairs share groups, so these are rates, not independent trials."""
+    ref_g = [g for d in ref_parts for g in groups(d, size)]
+    fast_g = [g for d in fast_parts for g in groups(d, size)]
+    kinds = [
+        ("gym against gym", [(x, y) for i, x in enumerate(ref_g) for j, y in enumerate(ref_g)
+                             if i != j]),
+        ("fast against fast", [(x, y) for i, x in enumerate(fast_g)
+                               for j, y in enumerate(fast_g) if i != j]),
+        ("fast against gym", [(x, y) for x in fast_g for y in ref_g]),
+    ]  # fmt: skip
+    heads = " | ".join(f"{name}: p > 0.05, holds" for _, name in METRICS)
+    lines = [
+        f"| groups compared | pairs | {heads} | all three hold |",
+        "|---|---|" + "---|" * (len(METRICS) + 1),
+    ]
+    for label, pairs in kinds:
+        cells, every = [], np.ones(len(pairs), dtype=bool)
+        for key, _ in METRICS:
+            res = []
+            for x, y in pairs:
+                a, b = x[key][~np.isnan(x[key])], y[key][~np.isnan(y[key])]
+                p, _, _, ok = check(a, b)
+                res.append((p > 0.05, ok))
+            passed_p = np.array([r[0] for r in res])
+            held = np.array([r[1] for r in res])
+            every &= held
+            cells.append(f"{passed_p.mean():.0%}, {held.mean():.0%}")
+        row = " | ".join(cells)
+        lines.append(f"| {label} | {len(pairs)} | {row} | {every.mean():.0%} |")
+    return lines
+
+
 def table(ref: dict, fast: dict, n: int | None) -> tuple[list[str], list[bool]]:
     lines = [
         "| metric | gym (reference) | fast | n (gym, fast) | Welch p | 95% interval of fast - gym "
@@ -52,10 +106,7 @@ def table(ref: dict, fast: dict, n: int | None) -> tuple[list[str], list[bool]]:
     for key, name in METRICS:
         a, b = fast[key][:n], ref[key][:n]
         a, b = a[~np.isnan(a)], b[~np.isnan(b)]
-        p = float(st.ttest_ind(a, b, equal_var=False).pvalue)
-        ci = stats.welch_ci(a, b)
-        tol = 0.1 * abs(b.mean())
-        ok = p > 0.05 and ci is not None and -tol <= ci[0] and ci[1] <= tol
+        p, ci, tol, ok = check(a, b)
         verdicts.append(ok)
         # equal means, these spreads: the smallest S per engine whose interval is within tol
         sd = np.sqrt((a.var(ddof=1) + b.var(ddof=1)) / 2)
@@ -154,6 +205,25 @@ def render(roots: list[Path]) -> str:
         body, verdicts = table(r, f, n)
         lines += ["", f"## {title}", "", *body, "",
                   f"The check holds for {sum(verdicts)} of {len(verdicts)} metrics."]  # fmt: skip
+    if len(by_root) > 1:
+        ref_parts = [per_session(r["gym"]) for r in by_root]
+        fast_parts = [per_session(r["fast"]) for r in by_root]
+        n_groups = sum(len(groups(d, 10)) for d in ref_parts)
+        lines += [
+            "",
+            "## The check itself at S = 10: how often it holds between groups of one engine",
+            "",
+            f"The sessions of each seed cut into disjoint groups of 10 ({n_groups} groups per "
+            "engine), and the S = 10 check run between every ordered pair of distinct groups: "
+            "the reference against itself, the fast engine against itself, and fast against "
+            "the reference. A check that the reference fails against itself as often as the "
+            "fast engine fails against it cannot tell the engines apart at S = 10. Each cell: "
+            "the share of pairs whose Welch p > 0.05, then the share where the whole check "
+            "holds (p > 0.05 and the interval within +-10%). The pairs share groups: rates, "
+            "not independent trials.",
+            "",
+            *calibration(ref_parts, fast_parts),
+        ]
     lines += [
         "",
         f"## Medians and failures (S = {s_all}; a reading beside the check, not the check)",
