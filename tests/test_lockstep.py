@@ -378,6 +378,156 @@ def _stacked_adam_against_alone():
     assert not adam.subset([p[:2].clone() for p in stack], [0, 1])._even
 
 
+# --- a whole run, against stable-baselines3's, on the reference's own draws ---------------------
+
+
+class _TheirDraws:
+    """A session generator for the fast engine that hands it, call by call, the draws the
+    reference made: its coins (the fast engine compares them with omega and epsilon itself),
+    its random actions and its minibatch rows."""
+
+    def __init__(self, coins: list, actions: list, rows: list):
+        self.coins, self.actions, self.rows = coins, actions, rows
+
+    def random(self):
+        return self.coins.pop(0)
+
+    def integers(self, high, size=None):
+        if size is None:  # a random action
+            a = self.actions.pop(0)
+            assert 0 <= a < high
+            return a
+        rows = self.rows.pop(0)  # a minibatch: the rows stable-baselines3 sampled, same bound
+        assert rows.shape == (size,) and rows.min() >= 0 and rows.max() < high
+        return rows
+
+
+class _Edge(gym.Env):
+    """Two coordinates decaying under a push left (0) or right (1), small rewards; the episode
+    terminates when the first leaves [-1.2, 1.2] (else the time limit ends it)."""
+
+    observation_space = gym.spaces.Box(-5.0, 5.0, (2,), np.float32)
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = self.np_random.uniform(-1, 1, 2).astype(np.float32)
+        return self.x.copy(), {}
+
+    def step(self, action):
+        self.x = (np.float32(0.9) * self.x + np.float32(0.3 if action == 1 else -0.3)).astype(
+            np.float32
+        )  # fmt: skip
+        out = abs(float(self.x[0])) > 1.2
+        return self.x.copy(), -0.5 if out else 0.1 - 0.05 * abs(float(self.x[0])), out, False, {}
+
+
+def _reference_with_its_draws(spec, seed, monkeypatch):
+    """engine=gym's session, with every draw it makes written down: (raw, its final online and
+    target weights, its initial weights, the draws as :class:`_TheirDraws` wants them, who
+    acted at each step)."""
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    from ctrl_bench import runner
+    from ctrl_bench.agents import tutored
+
+    acted, coins, rows, models = [], [], [], []
+    sample, get, build = (tutored.TutoredExploration._sample_action,
+                          ReplayBuffer._get_samples, runner.build_model)  # fmt: skip
+    rand = np.random.rand  # the coins: the tutor's (omega > 0) and epsilon's, in that order
+
+    def rand_and_note():
+        coins.append(rand())
+        return coins[-1]
+
+    def sample_and_note(self, *args, **kwargs):
+        action, buffer_action = sample(self, *args, **kwargs)
+        acted.append((self.last_source, int(action[0])))
+        return action, buffer_action
+
+    def get_and_note(self, batch_inds, env=None):
+        rows.append(np.array(batch_inds))
+        return get(self, batch_inds, env)
+
+    def build_and_note(*args):
+        model = build(*args)
+        models.append((model, L.from_linear(_linears(model.q_net))))
+        return model
+
+    with monkeypatch.context() as mp:
+        mp.setattr(tutored.TutoredExploration, "_sample_action", sample_and_note)
+        mp.setattr(ReplayBuffer, "_get_samples", get_and_note)
+        mp.setattr(runner, "build_model", build_and_note)
+        mp.setattr(np.random, "rand", rand_and_note)
+        raw = runner.run_deep_session(spec, 0, seed)
+    model, start = models[0]
+    actions = [action for source, action in acted if source == SRC_RANDOM]
+    final = [L.from_linear(_linears(net)) for net in (model.q_net, model.q_net_target)]
+    return raw, final, start, (coins, actions, rows), [source for source, _ in acted]
+
+
+@pytest.mark.parametrize(
+    "env,overrides",
+    [
+        ("pendulum", ["omega=0.3", "algo.epsilon=0.3", "algo.learning_starts=7"]),
+        # A.1's lander network and minibatch; crashes end episodes early, the buffer wraps
+        ("lunar", ["omega=0.1", "algo.epsilon=0.2", "algo.learning_starts=7", "steps=250",
+                   "episodes=4", "algo.snapshot_episode=3", "algo.net_arch=[128,128]",
+                   "algo.batch_size=64", "algo.buffer_size=700"]),
+        # small rewards (the Huber loss below its kink, where the lander's +-100 saturates
+        # it): the terminal and time-limit rows' targets and next observations count
+        ("gym", ["algo=dqn", "env.id=LockstepEdge-v0", "env.error=[0]",
+                 "env.settle_radius=0.5", "steps=40", "episodes=20", "algo.epsilon=0.5",
+                 "algo.learning_starts=0", "algo.snapshot_episode=15"]),
+    ],
+)  # fmt: skip
+def test_a_run_on_the_references_draws_trains_the_references_network(env, overrides,
+                                                                      monkeypatch):  # fmt: skip
+    """The whole protocol, not one update: given stable-baselines3's draws (coins, random
+    actions, minibatch rows) and its initial weights, the fast engine takes the same actions,
+    stores the same transitions, trains on the same minibatches, copies the target at the
+    same steps and records the same episodes and greedy snapshot; its final weights equal
+    the reference's to 1e-6 after hundreds of updates (they part by float rounding only)."""
+    from ctrl_bench.runner import session_seeds
+
+    monkeypatch.setitem(gym.registry, "LockstepEdge-v0", gym.envs.registration.EnvSpec(
+        "LockstepEdge-v0", entry_point=_Edge, max_episode_steps=40))  # fmt: skip
+    spec = _spec("sessions=1", *overrides, env=env)
+    (seed,) = session_seeds(spec.seed, 1)
+    raw, (online, target), start, (coins, actions, rows), sources = _reference_with_its_draws(
+        spec, seed, monkeypatch
+    )  # fmt: skip
+    assert len(rows) > 150  # gradient steps
+    if env == "gym":  # episodes ended by the env and by the time limit
+        lengths = raw["out"][:, LENGTH]
+        assert (lengths < spec.steps).any() and (lengths == spec.steps).any()
+        # the first step's epsilon coin falls below epsilon, and the step is greedy: epsilon
+        # is 0 until DQN's first _on_step
+        assert spec.agent.learning_starts == 0 and coins[0] < spec.agent.epsilon
+        assert sources[0] == SRC_GREEDY
+    actors = SOURCES + np.array([SRC_TUTOR, SRC_RANDOM, SRC_GREEDY])
+    present = raw["out"][:, actors].sum(axis=0) > 0
+    assert present[1:].all() and present[0] == (spec.agent.omega > 0)  # every actor acted
+    draws, stacks, paired = _TheirDraws(coins, actions, rows), [], L.paired
+
+    def paired_and_kept(*args):
+        stacks.append(paired(*args))
+        return stacks[-1]
+
+    with monkeypatch.context() as mp:
+        mp.setattr(L, "init_params", lambda sizes, seeds: [t.clone() for t in start])
+        mp.setattr(L, "paired", paired_and_kept)
+        mp.setattr(L.np.random, "default_rng", lambda seed: draws)  # the session's generator
+        (fast,) = L.run_sessions(spec, [(0, seed)])
+    assert draws.coins == draws.actions == draws.rows == []  # each draw used, and no other
+    np.testing.assert_array_equal(fast["out"], raw["out"])  # returns, lengths, goals, actors
+    np.testing.assert_array_equal(fast["traj"], raw["traj"])
+    np.testing.assert_array_equal(fast["control"], raw["control"])
+    _, fast_online, fast_target = stacks[-1]
+    for mine, theirs in zip(fast_online + fast_target, online + target, strict=True):
+        torch.testing.assert_close(mine, theirs, rtol=0, atol=1e-6)
+
+
 # --- who acts ----------------------------------------------------------------------------------
 
 
