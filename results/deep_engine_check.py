@@ -47,7 +47,7 @@ def per_session(run) -> dict[str, np.ndarray]:
 def check(a: np.ndarray, b: np.ndarray) -> tuple:
     """The issue's check of a against the reference b (no NaN in either): (Welch p, the 95%
     Welch interval of mean(a) - mean(b), +-10% of b's mean, whether p > 0.05 and the interval
-    lies within that)."""
+    lies within that). With fewer than two values on a side p is NaN and the check fails."""
     p = float(st.ttest_ind(a, b, equal_var=False).pvalue)
     ci = stats.welch_ci(a, b)
     tol = 0.1 * abs(b.mean())
@@ -208,7 +208,8 @@ def render(roots: list[Path]) -> str:
     if len(by_root) > 1:
         ref_parts = [per_session(r["gym"]) for r in by_root]
         fast_parts = [per_session(r["fast"]) for r in by_root]
-        n_groups = sum(len(groups(d, 10)) for d in ref_parts)
+        n_groups = [sum(len(groups(d, 10)) for d in parts) for parts in (ref_parts, fast_parts)]
+        n_groups = str(n_groups[0]) if n_groups[0] == n_groups[1] else "{} and {}".format(*n_groups)
         lines += [
             "",
             "## The check itself at S = 10: how often it holds between groups of one engine",

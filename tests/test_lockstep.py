@@ -386,19 +386,18 @@ class _TheirDraws:
     reference made: its coins (the fast engine compares them with omega and epsilon itself),
     its random actions and its minibatch rows."""
 
-    def __init__(self, coins: list, actions: list, rows: list):
-        self.coins, self.actions, self.rows = coins, actions, rows
+    def __init__(self, coins: list, actions: list, rows: list, n_actions: int):
+        self.coins, self.actions, self.rows, self.n_actions = coins, actions, rows, n_actions
 
     def random(self):
         return self.coins.pop(0)
 
     def integers(self, high, size=None):
-        if size is None:  # a random action
-            a = self.actions.pop(0)
-            assert 0 <= a < high
-            return a
-        rows = self.rows.pop(0)  # a minibatch: the rows stable-baselines3 sampled, same bound
-        assert rows.shape == (size,) and rows.min() >= 0 and rows.max() < high
+        if size is None:  # a random action, over every action
+            assert high == self.n_actions
+            return self.actions.pop(0)
+        rows, bound = self.rows.pop(0)  # a minibatch: the rows stable-baselines3 sampled
+        assert rows.shape == (size,) and high == bound  # from the rows stored so far, as SB3
         return rows
 
 
@@ -446,7 +445,7 @@ def _reference_with_its_draws(spec, seed, monkeypatch):
         return action, buffer_action
 
     def get_and_note(self, batch_inds, env=None):
-        rows.append(np.array(batch_inds))
+        rows.append((np.array(batch_inds), self.buffer_size if self.full else self.pos))
         return get(self, batch_inds, env)
 
     def build_and_note(*args):
@@ -473,7 +472,7 @@ def _reference_with_its_draws(spec, seed, monkeypatch):
         # A.1's lander network and minibatch; crashes end episodes early, the buffer wraps
         ("lunar", ["omega=0.1", "algo.epsilon=0.2", "algo.learning_starts=7", "steps=250",
                    "episodes=4", "algo.snapshot_episode=3", "algo.net_arch=[128,128]",
-                   "algo.batch_size=64", "algo.buffer_size=700"]),
+                   "algo.batch_size=64", "algo.buffer_size=300"]),
         # small rewards (the Huber loss below its kink, where the lander's +-100 saturates
         # it): the terminal and time-limit rows' targets and next observations count
         ("gym", ["algo=dqn", "env.id=LockstepEdge-v0", "env.error=[0]",
@@ -487,7 +486,9 @@ def test_a_run_on_the_references_draws_trains_the_references_network(env, overri
     actions, minibatch rows) and its initial weights, the fast engine takes the same actions,
     stores the same transitions, trains on the same minibatches, copies the target at the
     same steps and records the same episodes and greedy snapshot; its final weights equal
-    the reference's to 1e-6 after hundreds of updates (they part by float rounding only)."""
+    the reference's to 1e-6 after hundreds of updates (they part by float rounding only).
+    (The records are compared exactly: a greedy step whose two best Q-values were within
+    rounding of each other could pick another action on another CPU; none does here.)"""
     from ctrl_bench.runner import session_seeds
 
     monkeypatch.setitem(gym.registry, "LockstepEdge-v0", gym.envs.registration.EnvSpec(
@@ -498,6 +499,9 @@ def test_a_run_on_the_references_draws_trains_the_references_network(env, overri
         spec, seed, monkeypatch
     )  # fmt: skip
     assert len(rows) > 150  # gradient steps
+    if env == "lunar":  # minibatches drawn before and after the buffer wrapped
+        bounds = {bound for _, bound in rows}
+        assert spec.agent.buffer_size in bounds and min(bounds) < spec.agent.buffer_size
     if env == "gym":  # episodes ended by the env and by the time limit
         lengths = raw["out"][:, LENGTH]
         assert (lengths < spec.steps).any() and (lengths == spec.steps).any()
@@ -508,7 +512,8 @@ def test_a_run_on_the_references_draws_trains_the_references_network(env, overri
     actors = SOURCES + np.array([SRC_TUTOR, SRC_RANDOM, SRC_GREEDY])
     present = raw["out"][:, actors].sum(axis=0) > 0
     assert present[1:].all() and present[0] == (spec.agent.omega > 0)  # every actor acted
-    draws, stacks, paired = _TheirDraws(coins, actions, rows), [], L.paired
+    n_actions = int(spec.scenario.make_deep_env(spec.steps).action_space.n)
+    draws, stacks, paired = _TheirDraws(coins, actions, rows, n_actions), [], L.paired
 
     def paired_and_kept(*args):
         stacks.append(paired(*args))
