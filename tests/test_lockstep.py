@@ -63,6 +63,15 @@ def _linears(net):
     return [m for m in net.modules() if isinstance(m, torch.nn.Linear)]
 
 
+@pytest.fixture
+def one_thread():
+    """torch on one thread for the test, as the engine trains (bits can depend on it)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 def _as_batch(data, sessions=1):
     def stack(x):
         return (
@@ -147,34 +156,29 @@ def test_stacked_sessions_update_as_each_would_alone():
 
 
 @pytest.mark.parametrize("S", [1, 5])
-def test_the_joint_pass_gives_the_bits_of_two_passes(S):
+def test_the_joint_pass_gives_the_bits_of_two_passes(S, one_thread):
     """The engine runs the online and target networks in one batched GEMM per layer
     (:func:`L.paired`'s layout); each matrix of a batched GEMM is its own product, so the
     gradients are bit for bit those of the two separate passes."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        sizes, B = [8, 128, 128, 4], 64
-        online = L.init_params(sizes, list(range(S)))
-        target = L.init_params(sizes, list(range(10, 10 + S)))
-        weights, jo, jt = L.paired(online)
-        assert all(torch.equal(o, t) for o, t in zip(jo, jt, strict=True))  # target = a copy
-        for t, mine in zip(jt, target, strict=True):
-            t.copy_(mine)  # through the view: the target networks now differ from the online
-        assert all(torch.equal(w[S:], mine) for w, mine in zip(weights, target, strict=True))
-        g = torch.Generator().manual_seed(1)
-        x = torch.randn(2 * S, B, 8, generator=g)
-        rest = (torch.randint(0, 4, (S, B, 1), generator=g), torch.randn(S, B, 1, generator=g))
-        dones = (torch.rand(S, B, 1, generator=g) < 0.1).float()
-        two, loss2 = L.td_gradients(online, target, (x[:S].clone(), *rest, x[S:].clone(), dones),
-                                    0.99)  # fmt: skip
-        one, loss1 = L.td_gradients(jo, jt, (x[:S], *rest, x[S:], dones), 0.99,
-                                    ws=L.Workspace(jo, B), joint=(weights, x))  # fmt: skip
-        with pytest.raises(ValueError, match="halves"):  # a pair not laid out as one stack
-            L.td_gradients(online, target, (x[:S], *rest, x[S:], dones), 0.99,
-                           joint=(weights, x))  # fmt: skip
-    finally:
-        torch.set_num_threads(threads)
+    sizes, B = [8, 128, 128, 4], 64
+    online = L.init_params(sizes, list(range(S)))
+    target = L.init_params(sizes, list(range(10, 10 + S)))
+    weights, jo, jt = L.paired(online)
+    assert all(torch.equal(o, t) for o, t in zip(jo, jt, strict=True))  # target = a copy
+    for t, mine in zip(jt, target, strict=True):
+        t.copy_(mine)  # through the view: the target networks now differ from the online
+    assert all(torch.equal(w[S:], mine) for w, mine in zip(weights, target, strict=True))
+    g = torch.Generator().manual_seed(1)
+    x = torch.randn(2 * S, B, 8, generator=g)
+    rest = (torch.randint(0, 4, (S, B, 1), generator=g), torch.randn(S, B, 1, generator=g))
+    dones = (torch.rand(S, B, 1, generator=g) < 0.1).float()
+    two, loss2 = L.td_gradients(online, target, (x[:S].clone(), *rest, x[S:].clone(), dones),
+                                0.99)  # fmt: skip
+    one, loss1 = L.td_gradients(jo, jt, (x[:S], *rest, x[S:], dones), 0.99,
+                                ws=L.Workspace(jo, B), joint=(weights, x))  # fmt: skip
+    with pytest.raises(ValueError, match="halves"):  # a pair not laid out as one stack
+        L.td_gradients(online, target, (x[:S], *rest, x[S:], dones), 0.99,
+                       joint=(weights, x))  # fmt: skip
     assert torch.equal(loss1, loss2)
     for a, b in zip(one, two, strict=True):
         assert torch.equal(a, b)
@@ -328,20 +332,11 @@ def test_a_masked_session_keeps_its_weights_moments_and_step():
         assert torch.equal(p[1], b[1]) and not m[1].any()
 
 
-def test_stacked_adam_gives_each_session_the_bits_it_gets_alone():
+def test_stacked_adam_gives_each_session_the_bits_it_gets_alone(one_thread):
     """One fused call over the whole stacks (sessions at one step count), the 4-wide last
     bias sliced, per-session calls while the counts differ, and whole-stack calls again once
     a lagging session has caught up: bit for bit each alone (on one thread, as the engine
     trains)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        _stacked_adam_against_alone()
-    finally:
-        torch.set_num_threads(threads)
-
-
-def _stacked_adam_against_alone():
     sizes, seeds = [8, 128, 64, 4], [3, 4, 5]
     stack = L.init_params(sizes, seeds)
     alone = [L.init_params(sizes, [s]) for s in seeds]
@@ -512,7 +507,7 @@ def test_a_run_on_the_references_draws_trains_the_references_network(env, overri
     actors = SOURCES + np.array([SRC_TUTOR, SRC_RANDOM, SRC_GREEDY])
     present = raw["out"][:, actors].sum(axis=0) > 0
     assert present[1:].all() and present[0] == (spec.agent.omega > 0)  # every actor acted
-    n_actions = int(spec.scenario.make_deep_env(spec.steps).action_space.n)
+    n_actions = start[-1].shape[-1]  # the width of the last bias
     draws, stacks, paired = _TheirDraws(coins, actions, rows, n_actions), [], L.paired
 
     def paired_and_kept(*args):
