@@ -16,7 +16,8 @@ import pandas as pd
 import pytest
 
 PINS = Path(__file__).resolve().parent / "pins"
-FILES = ("episodes.csv", "control.csv", "greedy.csv", "tracks.csv", "first_episode.csv")
+FILES = ("episodes.csv", "control.csv", "greedy.csv", "tracks.csv", "first_episode.csv",
+         "samples.csv", "daily.csv")
 DEEP = ["sessions=1", "episodes=2", "jobs=1", "algo.buffer_size=500", "algo.batch_size=8"]
 RUNS = {
     "pendulum_ql": ["algo=ql", "sessions=2", "episodes=25", "seed=1"],
@@ -43,6 +44,18 @@ RUNS = {
                             "algo.snapshot_episode=1", "seed=8", *DEEP, "sessions=2"],
     "lunar_dqn_fast": ["env=lunar", "algo=dqn", "steps=80", "algo.snapshot_episode=1",
                        "seed=10", *DEEP, "sessions=2"],
+    # pinned by the code of 9efa535, before the runner became a package
+    "epidemic_regional": ["env=epidemic", "algo=tutor", "tutor=epidemic_regional",
+                          "env.samples=12", "env.days=6", "sessions=2", "jobs=1", "seed=12"],
+    "pendulum_ctsac": ["env=pendulum_continuous", "algo=ctsac", "omega=0.3", "steps=40",
+                       "algo.learning_starts=20", "algo.net_arch=[16]",
+                       "algo.snapshot_episode=1", "seed=13", *DEEP],
+    "pendulum_cttd3": ["env=pendulum_continuous", "algo=cttd3", "omega=0.3", "steps=40",
+                       "algo.learning_starts=20", "algo.net_arch=[16]",
+                       "algo.snapshot_episode=1", "seed=14", *DEEP],
+    "lunar_ctqrdqn": ["env=lunar", "algo=ctqrdqn", "omega=0.2", "steps=80",
+                      "algo.snapshot_episode=1", "algo.kwargs.policy_kwargs.n_quantiles=5",
+                      "seed=15", *DEEP],
 }  # fmt: skip
 
 
@@ -65,6 +78,9 @@ def test_a_tiny_run_records_what_its_pin_says(name, tmp_path):
         assert list(have.columns) == list(want.columns), f
         assert have.shape == want.shape, f
         for col in want.columns:
+            if not pd.api.types.is_numeric_dtype(want[col]):  # names (the epidemic's regions): exactly
+                assert have[col].tolist() == want[col].tolist(), f"{name}: {f}, column {col}"
+                continue
             a, b = have[col].to_numpy(dtype=float), want[col].to_numpy(dtype=float)
             np.testing.assert_allclose(a, b, rtol=1e-7, atol=1e-9, equal_nan=True,
                                        err_msg=f"{name}: {f}, column {col}")  # fmt: skip
