@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint bench bench-compare reproduce reproduce-deep reproduce-deep-fast reproduce-engine-check reproduce-car reproduce-beyond reproduce-epidemic reproduce-calibration tables demo clean
+.PHONY: install test lint bench bench-compare reproduce reproduce-deep reproduce-deep-fast reproduce-engine-check reproduce-car reproduce-beyond reproduce-epidemic reproduce-calibration tables demo docs clean
 
 install: $(STAMP)
 
@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	# torch first, pinned: its CPU build; anything unpinned pulls a multi-GB CUDA build.
 	$(BIN)/pip install torch==2.13.0
-	$(BIN)/pip install -e '.[dev,ray]'
+	$(BIN)/pip install -e '.[dev,ray,docs]'
 	touch $(STAMP)
 
 test: install
@@ -88,6 +88,10 @@ reproduce-car: install
 demo: install
 	$(BIN)/ctrl-bench run experiment=demo out=runs/demo
 	$(BIN)/ctrl-bench table 5.1 --runs runs/demo --paper
+
+# The documentation site (mkdocs.yml, docs/) into site/; a warning fails it.
+docs: install
+	$(BIN)/mkdocs build --strict
 
 clean:
 	rm -rf runs multirun .pytest_cache .ruff_cache
