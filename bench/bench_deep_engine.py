@@ -3,7 +3,7 @@
     python bench/bench_deep_engine.py [--repeats 3] [--episodes 4] [--steps 250]
 
 The reference (``engine=gym``: stable-baselines3's DQN, CT-DQN's class) trains one session;
-the fast engine (``engine=fast``: :mod:`ctrl_bench.agents.lockstep`) trains S sessions together
+the fast engine (``engine=fast``: :mod:`ctrl_bench.run.engines.lockstep`) trains S sessions together
 (S = 3, a run of Tables 5.7-5.8; S = 6, a core's share of a table's 12 sessions on two cores;
 and S = 12, a table's four rows of three). The fast engine
 flushes denormal floats to zero while it trains (Adam's second moments decay into them, where
@@ -60,9 +60,10 @@ def rate(engine: str, sessions: int, episodes: int, steps: int, more: dict | Non
     (a dict) gets, from the same run, "live": the rate up to the first session's end (all
     sessions in the stack), and "occupancy": the stack's mean number of sessions per
     lockstep step over the whole run."""
-    from ctrl_bench.agents.lockstep import run_sessions
-    from ctrl_bench.records import LENGTH
-    from ctrl_bench.runner import STORE, run_session, session_seeds
+    from ctrl_bench.run import run_session, session_seeds
+    from ctrl_bench.run.engines.lockstep import run_sessions
+    from ctrl_bench.run.records import LENGTH
+    from ctrl_bench.run.store import STORE
 
     spec = spec_for(engine.split("-")[0], sessions, episodes, steps)
     seeds = session_seeds(spec.seed, sessions)
@@ -104,8 +105,8 @@ def flop_bound(sizes: list[int], batch: int, sessions: int, repeats: int = 200) 
 
 def update_rate(sizes: list[int], batch: int, sessions: int, repeats: int = 300) -> float:
     """Network-updates a second of the fast engine's stacked update alone (no env, no action
-    choice, no buffer): :func:`ctrl_bench.agents.lockstep.td_update` on a fixed minibatch."""
-    from ctrl_bench.agents import lockstep as L
+    choice, no buffer): :func:`ctrl_bench.run.engines.lockstep.td_update` on a fixed minibatch."""
+    from ctrl_bench.run.engines import lockstep as L
 
     joint, online, target = L.paired(L.init_params(sizes, list(range(sessions))))
     adam = L.StackedAdam(online, 1e-4)

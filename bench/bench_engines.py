@@ -24,7 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ctrl_bench.runner import RunSpec, TabularAgent, machine, run_session
+from ctrl_bench.agents import tabular as tab
+from ctrl_bench.run import RunSpec, TabularAgent, run_session
+from ctrl_bench.run.provenance import machine
 from ctrl_bench.scenarios.pendulum import Pendulum
 from ctrl_bench.tutors import TutorSpec
 
@@ -35,8 +37,15 @@ def spec(engine: str, episodes: int) -> RunSpec:
     return RunSpec(
         scenario=Pendulum(reward="prize"),
         agent=TabularAgent(
-            "pctql", alpha=0.8, gamma=0.99, epsilon=0.05, epsilon_c=0.05, omega=0.01
+            "pctql",
+            alpha=0.8,
+            gamma=0.99,
+            epsilon=0.05,
+            epsilon_c=0.05,
+            omega=0.01,
+            rule=tab.PCTQL,
         ),
+        algorithm="ctrl_bench.agents.catalog.PCTQL",
         tutor=TutorSpec("ctrl_bench.scenarios.pendulum.PolePlacementTutor", {"K": [5.83, 1.83]}),
         sessions=1,
         episodes=episodes,

@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ctrl_bench.runner import machine
+from ctrl_bench.run.provenance import machine
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -27,7 +27,7 @@ import yaml
 
 from ctrl_bench import metrics
 from ctrl_bench.checks import ConfigError
-from ctrl_bench.records import GOAL, RETURN
+from ctrl_bench.run.records import GOAL, RETURN
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"  # as ctrl_bench.cli's
 METRICS = ("E_t", "J_avg", "J_avg_t", "k_s", "e_s", "J_greedy")
@@ -138,7 +138,7 @@ def config_for(base: dict, grid: dict, point: dict, sessions: int, seed: int, ep
 
 def _train(task) -> list[dict]:
     """One (point, reward): every session, in this worker; per-session metrics."""
-    from ctrl_bench.runner import run_session, session_seeds
+    from ctrl_bench.run import run_session, session_seeds
 
     pid, reward, spec = task  # built and checked in the parent
     rows = []
@@ -169,7 +169,8 @@ def run(
     append their sessions to the CSV ``out``; (point, reward) pairs already there with the
     same S, seed and E are skipped (resume). Provenance goes to ``out`` with ``.json``."""
     from ctrl_bench.config import build_spec
-    from ctrl_bench.runner import git_commit, machine, package_versions, usable_cores
+    from ctrl_bench.run.pool import usable_cores
+    from ctrl_bench.run.provenance import git_commit, machine, package_versions
 
     grid = load_grid(grid_path)
     bases = base_configs(grid)

@@ -6,18 +6,16 @@ Bad input gets one line on stderr and exit code 2, before any work starts.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import sys
 from pathlib import Path
 
-from ctrl_bench.rundir import IGNORED_FOR_RESUME  # keys that cannot change records
+from ctrl_bench.run.console import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_USAGE, fail  # noqa: F401
+from ctrl_bench.run.rundir import IGNORED_FOR_RESUME  # keys that cannot change records
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 GROUPS = ("env", "algo", "tutor", "experiment", "row")
-EXIT_USAGE = 2
-EXIT_FAULT = 3  # a numerical fault stopped a session
-EXIT_INTERRUPTED = 130  # Ctrl-C or SIGTERM: finished sessions are saved, a rerun resumes
+
 DESCRIPTION = """\
 Control-Tutored Reinforcement Learning experiments: a feedback controller (the tutor) steers
 the exploration of a Q-learning or DQN agent. Train S sessions x E episodes from Hydra configs,
@@ -35,38 +33,23 @@ then build the thesis's tables and figures from the run folders.
 
 `ctrl-bench run --help` lists the config groups and keys (Hydra's help). Exit codes: 0 done,
 2 bad input or unusable run folder, 3 numerical fault, 130 interrupted (rerun to resume)."""
-# keys a config reads with oc.select when present, and (ending in ".") nodes whose keys are
-# arguments (of a tutor's factory, of gymnasium.make): appending them (+key=...) is meaningful
-APPENDABLE = (
-    "env.checkpoint_every",
-    "env.dqn.policy",
-    "env.engine",
-    "tutor.",
-    "env.kwargs.",
-    "algo.kwargs.",
-    # the keys conf/algo/sac.yaml and td3.yaml read from an env's block with oc.select
-    *(
-        f"env.{a}.{k}"
-        for a in ("sac", "td3")
-        for k in (
-            "net_arch",
-            "learning_rate",
-            "gamma",
-            "buffer_size",
-            "batch_size",
-            "learning_starts",
-            "snapshot_episode",
-            "tau",
-            "train_freq",
-            "gradient_steps",
-        )
-    ),
-    "env.sac.ent_coef",
-    *(
-        f"env.td3.{k}"
-        for k in ("action_noise", "policy_delay", "target_policy_noise", "target_noise_clip")
-    ),
-)  # "x.": any key under x
+# nodes whose keys are arguments (of a tutor's factory, of gymnasium.make, of an algorithm's
+# class): appending them (+key=...) is meaningful; so is appending a key that a config reads
+# with oc.select when present (found in conf/ itself, :func:`appendable`)
+ARGUMENT_NODES = ("tutor.", "env.kwargs.", "algo.kwargs.")  # "x.": any key under x
+
+
+def appendable() -> tuple[str, ...]:
+    """The keys ``+key=...`` may add: those the configs read with ``oc.select``, and any key
+    under :data:`ARGUMENT_NODES`."""
+    import re
+
+    found = set()
+    for path in CONF_DIR.rglob("*.yaml"):
+        found |= set(re.findall(r"oc\.select:([A-Za-z_][\w.]*)", path.read_text()))
+    return (*ARGUMENT_NODES, *sorted(found))
+
+
 # Hydra flags that take a value (so the value is not read as an override).
 _HYDRA_VALUE_FLAGS = {
     "--config-name",
@@ -85,11 +68,6 @@ _HYDRA_VALUE_FLAGS = {
 
 class UsageError(Exception):
     """Bad input: printed as one line, exit code 2."""
-
-
-def fail(message: str) -> None:
-    print(f"ctrl-bench: error: {message}", file=sys.stderr)
-    sys.exit(EXIT_USAGE)
 
 
 # --- run ---------------------------------------------------------------------------------------
@@ -198,10 +176,11 @@ def _check_appended(job: list[str]) -> None:
     if not added:
         return
     base = OmegaConf.to_container(_compose([o for o in job if o not in added]), resolve=False)
-    known = set(_flat_keys(base)) | set(APPENDABLE)
+    allowed = appendable()
+    known = set(_flat_keys(base)) | set(allowed)
     for o in added:
         key = _override_key(o)
-        if key not in known and not any(p.endswith(".") and key.startswith(p) for p in APPENDABLE):
+        if key not in known and not any(p.endswith(".") and key.startswith(p) for p in allowed):
             raise UsageError(_no_such_key(_override_key(o), [x for x in job if x not in added]))
 
 
@@ -309,12 +288,14 @@ def _check_out(out: Path) -> None:
         ) from None
 
 
-def _hydra_task(cfg) -> None:
+def _hydra_task(cfg) -> dict | None:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
-    from ctrl_bench import runner
+    from ctrl_bench import run as runner
     from ctrl_bench.config import ConfigError, build_spec
+    from ctrl_bench.run import console
+    from ctrl_bench.run.pool import die_with_parent
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
@@ -334,62 +315,18 @@ def _hydra_task(cfg) -> None:
     if parallel and hc.launcher._target_.endswith("JoblibLauncher"):
         import os
 
-        runner.die_with_parent(os.getppid())  # a job of a local sweep ends with the sweep
+        die_with_parent(os.getppid())  # a job of a local sweep ends with the sweep
     command = ["ctrl-bench", "run", *hc.overrides.task]
-    if set_aside and runner.lockstep(spec):  # trained with the sweep's others, by the launcher
-        from hydra_plugins import ctrl_bench_lockstep as launcher
-
-        launcher.PENDING.append(
-            {"spec": spec, "run_dir": run_dir, "config": plain, "command": command,
-             "fresh": plain["fresh"]}
-        )  # fmt: skip
-        return
-    with _run_errors(f"{run_dir}: "):
+    if set_aside and runner.in_lockstep(spec):  # trained with the sweep's others, by the launcher
+        # handed back through Hydra's own return path (the job's return_value)
+        return {"spec": spec, "run_dir": run_dir, "config": plain, "command": command,
+                "fresh": plain["fresh"]}  # fmt: skip
+    with console.run_errors(f"{run_dir}: "):
         summary = runner.run(
             spec, run_dir, plain, command=command, fresh=plain["fresh"], quiet=parallel
         )
-    print(_summary_line(run_dir, summary), flush=True)
-
-
-@contextlib.contextmanager
-def _run_errors(where: str = ""):
-    """A run's refusals (exit 2), interruption (130) and numerical fault (3), each one line;
-    ``where`` prefixes the fault (the run folder, when the fault does not name it)."""
-    from ctrl_bench import runner
-
-    try:
-        yield
-    except runner.RunDirError as e:
-        fail(str(e))
-    except runner.Interrupted as e:
-        print(f"ctrl-bench: {e}", file=sys.stderr, flush=True)
-        sys.exit(EXIT_INTERRUPTED)
-    except runner.NumericalFault as e:
-        print(f"ctrl-bench: error: {where}{e}", file=sys.stderr)
-        sys.exit(EXIT_FAULT)
-
-
-def run_set_aside(jobs: list[dict], workers: int | None) -> None:
-    """The jobs the lockstep launcher (``hydra_plugins.ctrl_bench_lockstep``) set aside,
-    trained together; one summary line per job, the errors and exit codes of a single run."""
-    from ctrl_bench import runner
-
-    with _run_errors():  # run_many's faults name their run folder
-        summaries = runner.run_many(jobs, workers)
-    for job, summary in zip(jobs, summaries, strict=True):
-        print(_summary_line(job["run_dir"], summary), flush=True)
-
-
-def _summary_line(run_dir: Path, summary: dict) -> str:
-    import numpy as np
-
-    s = summary["sessions"]
-    if not s:  # a scenario of its own records (no episodes): where they are, and the time
-        return f"{run_dir}: {', '.join(summary.get('files', []))}, {summary['wall_seconds']:.1f} s"
-    e_t = [x["E_t"] for x in s if x["E_t"] is not None]
-    j = np.mean([x["J_avg"] for x in s])
-    et = f"{np.mean(e_t):.0f} ({len(e_t)}/{len(s)} sessions)" if e_t else "N.A."
-    return f"{run_dir}: J_avg {j:.1f}, E_t {et}, {summary['wall_seconds']:.1f} s"
+    print(console.summary_line(run_dir, summary), flush=True)
+    return None
 
 
 def cmd_run(args: list[str]) -> int:
@@ -499,7 +436,7 @@ def _image_formats() -> dict:
 
 
 def cmd_progress(ns: argparse.Namespace) -> int:
-    from ctrl_bench.runner import RunDirError, session_progress
+    from ctrl_bench.run import RunDirError, session_progress
 
     if not ns.runs.is_dir():
         fail(f"--runs {ns.runs}: no such directory")
@@ -584,9 +521,8 @@ def main(argv: list[str] | None = None) -> int:
     t = sub.add_parser("table", help="build a thesis table from run directories")
     t.add_argument(
         "table",
-        choices=[*sorted(tables.TABLES), "6.2", "mpql", "herding", "study"],
-        help="table number, or mpql (4.3.1) or herding (5.4.1): the claims of those studies; "
-        "study: learning and control metrics of every row under --runs (any env)",
+        choices=tables.CHOICES,
+        help=tables.CHOICES_HELP,
     )
     t.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     t.add_argument("--format", choices=["md", "tex", "csv"], default="md")

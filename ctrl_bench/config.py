@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import os
 
-from ctrl_bench.agents import tabular as tab
+from ctrl_bench.agents.base import Algorithm, declaration
+from ctrl_bench.agents.catalog import builtins
 from ctrl_bench.checks import (  # noqa: F401 - ConfigError re-exported: the config's vocabulary
     ConfigError,
     choice,
@@ -21,21 +22,8 @@ from ctrl_bench.checks import (  # noqa: F401 - ConfigError re-exported: the con
     real,
 )
 from ctrl_bench.design import Design, DesignError, minimal_performance_design
-from ctrl_bench.runner import (
-    CONTINUOUS_DEEP,
-    DISCRETE_DEEP,
-    ENGINES,
-    FAST_ALGOS,
-    DeepAgent,
-    RunSpec,
-    TabularAgent,
-)
+from ctrl_bench.run.specs import ENGINES, DeepAgent, RunSpec, TabularAgent
 from ctrl_bench.tutors import TutorSpec
-
-DEEP_ALGOS = DISCRETE_DEEP | CONTINUOUS_DEEP
-TUTORED = {"ctql", "pctql", "tutor", "ctdqn", "ctqrdqn", "ctsac", "cttd3"}  # need a tutor
-POLICIES = {"tutor", "random"}  # no learning: they run on a tabular or a deep view
-ALGOS = set(tab.RULES) | DEEP_ALGOS
 
 
 def scenario(cfg: dict):
@@ -57,16 +45,32 @@ def scenario(cfg: dict):
         raise ConfigError("env._target_", target, what) from None
 
 
-def _tutor(cfg: dict, sc):
+def algorithm(cfg: dict) -> Algorithm:
+    """The declaration ``algo._target_`` names (:class:`ctrl_bench.agents.base.Algorithm`)."""
+    target = get(cfg, "algo._target_")
+    if not isinstance(target, str) or not target:
+        raise ConfigError("algo._target_", target, "the import path of an algorithm's declaration")
+    found = declaration(target)
+    name = get(cfg, "algo.name")
+    if name != found.name:
+        raise ConfigError("algo.name", name, f"{found.name}, the name {target} declares")
+    return found
+
+
+def _needs_tutor(cfg: dict, algo: Algorithm) -> bool:
+    """A tutored algorithm, or a user's class trained with omega > 0."""
+    return algo.tutored or (algo.model is None and algo.family == "deep" and cfg["omega"] > 0)
+
+
+def _tutor(cfg: dict, sc, algo: Algorithm):
     """The tutor spec (None: no tutor), built once here so that a bad one fails before work."""
-    algo = cfg["algo"]["name"]
     spec = TutorSpec.from_config(cfg.get("tutor"))
     if spec is None:
-        if algo in TUTORED:
+        if _needs_tutor(cfg, algo):
             raise ConfigError(
                 "tutor._target_",
                 "null",
-                f"algo={algo} needs a tutor: tutor=NAME (conf/tutor/) or "
+                f"algo={algo.name} needs a tutor: tutor=NAME (conf/tutor/) or "
                 "tutor._target_=package.module.factory",
             )
         return None
@@ -74,7 +78,7 @@ def _tutor(cfg: dict, sc):
     tutor = sc.make_tutor(spec)
     if check is not None:
         check(tutor, cfg)
-    if algo in DEEP_ALGOS or (algo == "tutor" and not sc.tabular and sc.deep):
+    if algo.family == "deep" or (algo.family == "policy" and not sc.tabular and sc.deep):
         _check_tutor_action(sc, tutor, cfg)
     return spec
 
@@ -110,13 +114,21 @@ def _check_tutor_action(sc, tutor, cfg: dict) -> None:
         )  # fmt: skip
 
 
+def runs_on(algo: Algorithm, sc) -> bool:
+    """Whether a scenario runs an algorithm: a deep one on its deep env of the action space
+    it needs, a policy on either view, a tabular one on its tabular view (mpQL where the
+    scenario has the reward bounds of its design)."""
+    continuous = bool(getattr(sc, "continuous", False))  # the deep env's actions are a Box
+    if algo.family == "deep":
+        wanted = {"discrete": False, "box": True}.get(algo.actions, continuous)
+        return sc.deep and wanted == continuous
+    if algo.family == "policy":
+        return sc.tabular or sc.deep
+    return sc.tabular and (not algo.mpql or sc.mpql)
+
+
 def _agents(sc) -> str:
-    deep = CONTINUOUS_DEEP if getattr(sc, "continuous", False) else DISCRETE_DEEP
-    names = (sorted(set(tab.RULES) - {"mpql"}) if sc.tabular else []) + (
-        sorted(deep) if sc.deep else []
-    )
-    names += [] if sc.tabular else sorted(POLICIES)
-    names += ["mpql"] if sc.mpql and sc.tabular else []
+    names = sorted(a.name for a in builtins() if runs_on(a, sc))
     return ", ".join(names)
 
 
@@ -126,19 +138,12 @@ def validate(cfg: dict) -> None:
 
 
 def _validated(cfg: dict):
-    choice(cfg, "algo.name", ALGOS)
-    env, algo = cfg["env"].get("name", "?"), cfg["algo"]["name"]
+    algo = algorithm(cfg)
+    env = cfg["env"].get("name", "?")
     sc = scenario(cfg)
-    deep = algo in DEEP_ALGOS
-    continuous = bool(getattr(sc, "continuous", False))  # the deep env's actions are a Box
-    fits = (
-        (deep and sc.deep and (algo in CONTINUOUS_DEEP) == continuous)
-        or (algo in POLICIES and (sc.tabular or sc.deep))
-        or (not deep and algo not in POLICIES and sc.tabular and (algo != "mpql" or sc.mpql))
-    )
-    if not fits:
+    if not runs_on(algo, sc):
         hint = "" if sc.tabular else getattr(sc, "tabular_hint", "")
-        raise ConfigError("algo", algo, f"env={env} runs {_agents(sc)}{hint}")
+        raise ConfigError("algo", algo.name, f"env={env} runs {_agents(sc)}{hint}")
     real(cfg, "omega", 0.0, 1.0)
     integer(cfg, "sessions", 1)
     integer(cfg, "episodes", 1)
@@ -154,12 +159,16 @@ def _validated(cfg: dict):
     out = get(cfg, "out")
     if not isinstance(out, str) or not out:
         raise ConfigError("out", out, "a directory path")
-    if deep:
-        _validate_deep(cfg)
+    if algo.family == "deep":
+        _validate_deep(cfg, algo)
     else:
-        _validate_tabular(cfg, sc)
+        _validate_tabular(cfg, sc, algo)
+    if cfg["engine"] not in algo.engines:
+        raise ConfigError(
+            "engine", cfg["engine"], f"algo={algo.name} runs on engine {' or '.join(algo.engines)}"
+        )
     sc.check_agent(cfg)
-    return sc, _tutor(cfg, sc)
+    return sc, _tutor(cfg, sc, algo), algo
 
 
 # what one episode and one greedy step cost in memory, all copies counted (the worker's array,
@@ -205,17 +214,19 @@ def _check_memory(cfg: dict) -> None:
         )
 
 
-def _validate_tabular(cfg: dict, sc) -> None:
+def _validate_tabular(cfg: dict, sc, algo: Algorithm) -> None:
     real(cfg, "algo.alpha", 0.0, 1.0, lo_open=True)
     real(cfg, "algo.gamma", 0.0, 1.0, lo_open=True)
     real(cfg, "algo.epsilon", 0.0, 1.0)
     real(cfg, "algo.epsilon_c", 0.0, 1.0, hi_open=True)
-    if cfg["algo"]["name"] == "pctql" and cfg["omega"] > 1.0 - cfg["algo"]["epsilon_c"]:
+    if algo.omega_rows and cfg["omega"] > 1.0 - cfg["algo"]["epsilon_c"]:  # (5.10)
         eps_c = cfg["algo"]["epsilon_c"]
         raise ConfigError(
-            "omega", cfg["omega"], f"pCTQL needs omega <= 1 - algo.epsilon_c = {1 - eps_c:g}"
+            "omega",
+            cfg["omega"],
+            f"{algo.label} needs omega <= 1 - algo.epsilon_c = {1 - eps_c:g}",
         )
-    if cfg["algo"]["name"] == "mpql":
+    if algo.mpql:
         real(cfg, "algo.d_bar", 0.0, 8.0, lo_open=True)
         integer(cfg, "algo.k_s", 1)
         integer(cfg, "algo.k_p", 1)
@@ -226,21 +237,28 @@ def _validate_tabular(cfg: dict, sc) -> None:
             raise ConfigError("algo.sigma", cfg["algo"]["sigma"], str(e)) from None
 
 
-def _validate_deep(cfg: dict) -> None:
-    algo = cfg["algo"]["name"]
+def _validate_deep(cfg: dict, algo: Algorithm) -> None:
+    kwargs = cfg["algo"].get("kwargs") or {}
+    if not isinstance(kwargs, dict):
+        raise ConfigError("algo.kwargs", kwargs, "a mapping of the algorithm's other arguments")
+    if algo.model is None:  # a user's class: its own defaults, its arguments in algo.kwargs
+        cls = _user_class(cfg)
+        integer(cfg, "algo.snapshot_episode", 1)
+        policy = get(cfg, "algo.policy")
+        if policy not in USER_POLICIES:
+            raise ConfigError("algo.policy", policy, f"one of {', '.join(USER_POLICIES)}")
+        _check_kwargs(cls, kwargs, typed=False)
+        return
     arch = get(cfg, "algo.net_arch")
     if not (isinstance(arch, (list, tuple)) and arch and all(is_int(n) and n > 0 for n in arch)):
         raise ConfigError("algo.net_arch", arch, "a list of positive layer sizes")
     real(cfg, "algo.learning_rate", 0.0, 1.0, lo_open=True)
     real(cfg, "algo.gamma", 0.0, 1.0, lo_open=True)
-    if algo in DISCRETE_DEEP:
+    if algo.q_learner:
         real(cfg, "algo.epsilon", 0.0, 1.0)
-    if algo in ("td3", "cttd3"):
+    if "action_noise" in cfg["algo"]:
         real(cfg, "algo.action_noise", 0.0)
-    kwargs = cfg["algo"].get("kwargs", {})
-    if not isinstance(kwargs, dict):
-        raise ConfigError("algo.kwargs", kwargs, "a mapping of the algorithm's other arguments")
-    if kwargs and cfg["engine"] == "fast" and algo in FAST_ALGOS:
+    if kwargs and cfg["engine"] == "fast" and algo.lockstep:
         raise ConfigError(
             "algo.kwargs",
             kwargs,
@@ -248,17 +266,20 @@ def _validate_deep(cfg: dict) -> None:
             "other arguments of stable-baselines3's DQN need engine=gym",
         )
     if kwargs:
-        _check_kwargs(algo, kwargs)
+        from ctrl_bench.agents.tutored import untutored
+
+        _check_kwargs(untutored(import_object(algo.model)), kwargs, q_learner=algo.q_learner)
     integer(cfg, "algo.buffer_size", 1)
     integer(cfg, "algo.batch_size", 1)
     integer(cfg, "algo.learning_starts", 0)
     integer(cfg, "algo.snapshot_episode", 1)
-    choice(cfg, "algo.policy", {"mlp", "cnn"} if algo in DISCRETE_DEEP else {"mlp"})
-    if cfg["engine"] == "fast" and algo not in FAST_ALGOS:
+    choice(cfg, "algo.policy", {"mlp", "cnn"} if algo.q_learner else {"mlp"})
+    if cfg["engine"] == "fast" and not algo.lockstep:
+        trained = ", ".join(sorted(a.name for a in builtins() if a.lockstep))
         raise ConfigError(
             "engine",
             "fast",
-            f"the fast deep engine trains dqn and ctdqn; algo={algo} trains on "
+            f"the fast deep engine trains {trained}; algo={algo.name} trains on "
             "stable-baselines3: engine=gym",
         )
     if cfg["engine"] == "fast" and cfg["algo"]["policy"] != "mlp":
@@ -270,11 +291,30 @@ def _validate_deep(cfg: dict) -> None:
         )
 
 
+USER_POLICIES = ("MlpPolicy", "CnnPolicy", "MultiInputPolicy")  # stable-baselines3's aliases
+
+
+def _user_class(cfg: dict):
+    """The off-policy class ``algo.class`` names (``module:Class``)."""
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+    target = get(cfg, "algo.class")
+    what = "an off-policy stable-baselines3 class, MODULE:CLASS (e.g. sb3_contrib:TQC)"
+    try:
+        cls = import_object(target)
+    except Exception as e:  # noqa: BLE001 - a user's module may fail any way on import
+        raise ConfigError("algo.class", target, f"{what}; cannot import it ({e})") from None
+    if not (isinstance(cls, type) and issubclass(cls, OffPolicyAlgorithm)):
+        raise ConfigError("algo.class", target, what)
+    return cls
+
+
 # the constructor arguments that the runner sets from the typed keys (algo.net_arch, ...) or
 # that A.1's training of DQN's family fixes; algo.kwargs may name any other
-SET_BY_RUNNER = {"self", "policy", "env", "tutor", "omega", "learning_rate", "buffer_size",
-                 "learning_starts", "batch_size", "gamma", "seed", "device", "verbose",
-                 "action_noise", "_init_setup_model"}  # fmt: skip
+SET_ALWAYS = {"self", "policy", "env", "tutor", "omega", "seed", "device", "verbose",
+              "_init_setup_model"}  # fmt: skip
+SET_BY_RUNNER = SET_ALWAYS | {"learning_rate", "buffer_size", "learning_starts", "batch_size",
+                              "gamma", "action_noise"}  # fmt: skip
 SET_FOR_Q_LEARNERS = {"train_freq", "gradient_steps", "target_update_interval", "tau",
                       "exploration_initial_eps", "exploration_final_eps",
                       "exploration_fraction"}  # fmt: skip  # A.1: per-episode copy, constant eps
@@ -285,17 +325,18 @@ REFUSED = {"use_sde", "use_sde_at_warmup", "sde_sample_freq", "replay_buffer_cla
            "replay_buffer_kwargs", "tensorboard_log", "stats_window_size"}  # fmt: skip
 
 
-def _check_kwargs(algo: str, kwargs: dict) -> None:
+def _check_kwargs(cls, kwargs: dict, q_learner: bool = False, typed: bool = True) -> None:
     """Refuse an ``algo.kwargs`` entry the algorithm's class has no argument for, one that the
-    runner sets itself or that would break the records, and a value of the wrong kind."""
+    runner sets itself or that would break the records, and a value of the wrong kind.
+
+    :param typed: the typed keys (algo.learning_rate, ...) set those arguments (False: a
+        user's class, whose arguments are all in algo.kwargs)
+    """
     import inspect
 
-    from ctrl_bench.agents import tutored
-
-    cls = tutored.ALGORITHMS[algo.removeprefix("ct")]
     params = inspect.signature(cls.__init__).parameters
-    allowed = set(params) - SET_BY_RUNNER - REFUSED
-    if algo in DISCRETE_DEEP:
+    allowed = set(params) - (SET_BY_RUNNER if typed else SET_ALWAYS) - REFUSED
+    if q_learner:
         allowed -= SET_FOR_Q_LEARNERS
     for key, value in kwargs.items():
         if key not in allowed:
@@ -311,7 +352,7 @@ def _check_kwargs(algo: str, kwargs: dict) -> None:
             )  # fmt: skip
             what = "a number of steps, or [n, step] / [n, episode]"
         elif key == "policy_kwargs":
-            ok = isinstance(value, dict) and "net_arch" not in value
+            ok = isinstance(value, dict) and ("net_arch" not in value or not typed)
             what = "a mapping of the policy's arguments but net_arch (that is algo.net_arch)"
         elif isinstance(default, bool):
             ok, what = isinstance(value, bool), "true or false"
@@ -341,24 +382,29 @@ RUNNER_KEYS = ("sessions", "episodes", "steps", "seed", "engine", "jobs", "sessi
 
 def build_spec(cfg: dict) -> RunSpec:
     """Typed run objects from a config dict (validated here)."""
-    sc, tutor = _validated(cfg)
+    sc, tutor, declared = _validated(cfg)
     algo = cfg["algo"]
     settings = {k: cfg[k] for k in RUNNER_KEYS}
-    if algo["name"] in DEEP_ALGOS:
+    settings["algorithm"] = algo["_target_"]
+    if declared.family == "deep":
+        user = declared.model is None  # a user's class: its own defaults
+        typed = lambda key, kind: None if user else kind(algo[key])  # noqa: E731
         agent = DeepAgent(
             name=algo["name"],
-            omega=float(cfg["omega"]) if algo["name"] in TUTORED else 0.0,
-            net_arch=tuple(int(n) for n in algo["net_arch"]),
-            learning_rate=float(algo["learning_rate"]),
-            gamma=float(algo["gamma"]),
+            omega=float(cfg["omega"]) if declared.tutored or user else 0.0,
+            net_arch=() if user else tuple(int(n) for n in algo["net_arch"]),
+            learning_rate=typed("learning_rate", float),
+            gamma=typed("gamma", float),
             epsilon=float(algo.get("epsilon", 0.0)),
-            buffer_size=int(algo["buffer_size"]),
-            batch_size=int(algo["batch_size"]),
-            learning_starts=int(algo["learning_starts"]),
+            buffer_size=typed("buffer_size", int),
+            batch_size=typed("batch_size", int),
+            learning_starts=typed("learning_starts", int),
             snapshot_episode=int(algo["snapshot_episode"]),
             policy=str(algo["policy"]),
             action_noise=float(algo.get("action_noise", 0.0)),
             kwargs=tuple(sorted((algo.get("kwargs") or {}).items())),
+            model=algo["class"] if user else declared.model,
+            q_learner=declared.q_learner,
         )
         return RunSpec(
             scenario=sc,
@@ -367,7 +413,7 @@ def build_spec(cfg: dict) -> RunSpec:
             checkpoint_every=int(cfg["checkpoint_every"]),
             **settings,
         )
-    mpql = algo["name"] == "mpql"
+    mpql = declared.mpql
     agent = TabularAgent(
         name=algo["name"],
         alpha=float(algo["alpha"]),
@@ -379,6 +425,7 @@ def build_spec(cfg: dict) -> RunSpec:
         k_s=int(algo["k_s"]) if mpql else 0,
         k_p=int(algo["k_p"]) if mpql else 0,
         sigma=float(algo["sigma"]) if mpql else 0.0,
+        rule=declared.rule,
     )
     design = _mpql_design(cfg, sc) if mpql else None
     return RunSpec(scenario=sc, agent=agent, tutor=tutor, design=design, **settings)

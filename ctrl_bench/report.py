@@ -32,11 +32,11 @@ from ctrl_bench.results import (
     TableError,
     find_runs,
     find_sample_runs,
-    flat,
     row_key,
     row_label,
     row_order,
 )
+from ctrl_bench.run.rundir import MISSING, differences, strictly_same
 
 # the figures that go with a table (drawn once, under the first table that has them)
 FIGURES = {
@@ -358,26 +358,18 @@ def _section_html(s: Section) -> str:
 
 
 def _value(v) -> str:
-    text = "absent" if v is _ABSENT else json.dumps(v, default=str, ensure_ascii=False)
+    text = "absent" if v is MISSING else json.dumps(v, default=str, ensure_ascii=False)
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-_ABSENT = object()
 NOT_COMPARED = ("out",)  # where a run was written, not what it ran
 
 
 def config_changes(a: dict, b: dict) -> list[tuple[str, str, str]]:
     """Every key (dotted, sorted) whose value differs between two configs, but ``out``, with
     both values (``absent`` where a config lacks it)."""
-    fa, fb = flat(a), flat(b)
-    changes = []
-    for key in sorted(set(fa) | set(fb)):
-        if key in NOT_COMPARED:
-            continue
-        va, vb = fa.get(key, _ABSENT), fb.get(key, _ABSENT)
-        if va is _ABSENT or vb is _ABSENT or type(va) is not type(vb) or va != vb:
-            changes.append((key, _value(va), _value(vb)))
-    return changes
+    found = differences(a, b, NOT_COMPARED, defaults=False, equal=strictly_same)
+    return [(key, _value(va), _value(vb)) for key, va, vb in found]
 
 
 def _changes_html(changes, against: str) -> str:

@@ -5,7 +5,7 @@ A run directory holds ``config.yaml``, ``episodes.csv``, ``control.csv``, ``gree
 committed gzipped (``.csv.gz``). :func:`find_runs` loads every run under a folder;
 :func:`check_one_config` says whether runs may be pooled into one row. The tables
 (:mod:`ctrl_bench.tables`) and figures (:mod:`ctrl_bench.plots`) both read runs through here.
-The column names come from :mod:`ctrl_bench.records`, the module that writes them.
+The column names come from :mod:`ctrl_bench.run.records`, the module that writes them.
 """
 
 from __future__ import annotations
@@ -20,8 +20,9 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from ctrl_bench.records import CONTROL_COLUMNS, EPISODE_COLUMNS, GREEDY_COLUMNS, TRACK_COLUMNS
-from ctrl_bench.rundir import IGNORED_FOR_RESUME, dotted, key_defaults
+from ctrl_bench.agents.catalog import of_config
+from ctrl_bench.run.records import CONTROL_COLUMNS, EPISODE_COLUMNS, GREEDY_COLUMNS, TRACK_COLUMNS
+from ctrl_bench.run.rundir import IGNORED_FOR_RESUME, MISSING, differences, dotted
 
 
 class TableError(ValueError):
@@ -34,43 +35,31 @@ class TableError(ValueError):
 
 # --- the rows runs are grouped into: (algo, omega) ---------------------------------------------
 
-LABELS = {
-    "ql": "QL",
-    "ctql": "CTQL",
-    "pctql": "pCTQL",
-    "tutor": "Tutor alone",
-    "random": "Random",
-    "mpql": "mpQL",
-    "dqn": "DQN",
-    "ctdqn": "CT-DQN",
-    "qrdqn": "QR-DQN",
-    "ctqrdqn": "CT-QR-DQN",
-    "sac": "SAC",
-    "ctsac": "CT-SAC",
-    "td3": "TD3",
-    "cttd3": "CT-TD3",
-}
-# the learners first (tabular, then deep), then the two baselines that learn nothing
-ORDER = {"ql": 0, "ctql": 1, "pctql": 2, "mpql": 3, "dqn": 4, "ctdqn": 5, "qrdqn": 5.1,
-         "ctqrdqn": 5.2, "sac": 5.3, "ctsac": 5.4, "td3": 5.5, "cttd3": 5.6, "tutor": 6,
-         "random": 7}  # fmt: skip
-OMEGA_ALGOS = ("pctql", "ctdqn", "ctqrdqn", "ctsac", "cttd3")  # rows that differ by omega
-
 
 def row_key(config: dict) -> tuple[str, float | None]:
-    """The row a run belongs to: its algo, and its omega where rows differ by omega."""
+    """The row a run belongs to: its algo, and its omega where its declaration says rows
+    differ by omega (:class:`ctrl_bench.agents.base.Algorithm`)."""
     algo = config["algo"]["name"]
-    return algo, (float(config["omega"]) if algo in OMEGA_ALGOS else None)
+    declared = of_config(config)
+    by_omega = declared is not None and declared.omega_rows
+    return algo, (float(config["omega"]) if by_omega else None)
+
+
+def algo_label(name: str) -> str:
+    """The table label its declaration gives an algo name (the name where none does)."""
+    declared = of_config({"algo": {"name": name}})
+    return declared.label if declared is not None else name
 
 
 def row_label(key: tuple[str, float | None]) -> str:
     algo, omega = key
-    return LABELS.get(algo, algo) + (f" (ω = {omega:g})" if omega is not None else "")
+    return algo_label(algo) + (f" (ω = {omega:g})" if omega is not None else "")
 
 
 def row_order(key: tuple[str, float | None]) -> tuple[int, float]:
-    """Sort key of rows: by :data:`ORDER` (unknown algos last), then omega."""
-    return ORDER.get(key[0], 9), key[1] or 0
+    """Sort key of rows: by their declaration's order (undeclared algos last), then omega."""
+    declared = of_config({"algo": {"name": key[0]}})
+    return (declared.order if declared is not None else 9), key[1] or 0
 
 
 # --- loading -----------------------------------------------------------------------------------
@@ -86,7 +75,7 @@ class Run:
 
 
 def _of(record: list[str], *names: str) -> list[str]:
-    """``names``, each a column of ``record`` (a column list of :mod:`ctrl_bench.records`), in
+    """``names``, each a column of ``record`` (a column list of :mod:`ctrl_bench.run.records`), in
     its order."""
     unknown = [n for n in names if n not in record]
     if unknown:
@@ -250,7 +239,9 @@ def load_config(cfg_path: Path) -> dict:
                 f"{sessions - 1 if sessions is not None else 'S-1'} (or null: all of them)"
             )
     omega = config.get("omega")
-    if (omega is not None or config["algo"]["name"] in OMEGA_ALGOS) and not _is_number(omega):
+    declared = of_config(config)
+    by_omega = declared is not None and declared.omega_rows
+    if (omega is not None or by_omega) and not _is_number(omega):
         raise TableError(f"{cfg_path}: omega is {_short(omega)}, not a number")
     x_max = config["env"].get("x_max")
     if x_max is not None and not (_is_number(x_max) and x_max > 0):
@@ -381,7 +372,7 @@ def load_run(path: Path) -> Run:
 def read_trajectories(run: Run, name: str, columns: list[str]) -> pd.DataFrame:
     """``greedy.csv`` or ``first_episode.csv`` (or its .gz) of a run: one rollout of steps
     0..N per session the run holds, N its config's ``steps``; ``columns``: those of
-    :data:`~ctrl_bench.records.GREEDY_COLUMNS` it must have besides session and k."""
+    :data:`~ctrl_bench.run.records.GREEDY_COLUMNS` it must have besides session and k."""
     path = _results_file(run.path, name, f"the {name.split('.')[0].replace('_', ' ')} rollouts")
     df = _read_csv(path, [*TRAJECTORY_KEYS, *_of(GREEDY_COLUMNS, *columns)])
     _check_cells(path, df, keys=TRAJECTORY_KEYS)
@@ -422,42 +413,18 @@ def find_runs(root: Path) -> list[Run]:
 POOL_FREE_KEYS = (*IGNORED_FOR_RESUME, "seed", "session", "sessions")
 
 
-def flat(config: dict, prefix: str = "") -> dict:
-    """A nested config as one level of dotted keys (an empty dict stays a value)."""
-    out = {}
-    for key, value in config.items():
-        if isinstance(value, dict) and value:
-            out.update(flat(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
-def _same(a, b) -> bool:
-    if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
-        return True
-    return type(a) is type(b) and a == b or _is_number(a) and _is_number(b) and a == b
-
-
 def config_difference(a: dict, b: dict) -> tuple[str, object, object] | None:
     """The first key (dotted, sorted) in which two run configs differ in a way that can change
     records, with both values (a missing key: ``"absent"``); None when they may be pooled. A
     key added to the config after some runs were made (rundir.key_defaults: new keys, and the
-    scenario and tutor targets an older config's env.name stood for) and missing from one
-    config equals its default there."""
-    fa, fb = flat(a), flat(b)
-    defaults = {**key_defaults(a), **key_defaults(b)}
-    for key in sorted(set(fa) | set(fb)):
-        if key in POOL_FREE_KEYS:
-            continue
-        va, vb = fa.get(key, _MISSING), fb.get(key, _MISSING)
-        default = defaults.get(key, _MISSING)
-        ca = default if va is _MISSING else va
-        cb = default if vb is _MISSING else vb
-        if ca is _MISSING or cb is _MISSING or not _same(ca, cb):
-            show = lambda v: "absent" if v is _MISSING else _short(v)  # noqa: E731
-            return key, show(va), show(vb)
-    return None
+    scenario, tutor and algorithm targets an older config's names stood for) and missing from
+    one config equals its default there."""
+    found = differences(a, b, POOL_FREE_KEYS)
+    if not found:
+        return None
+    key, va, vb = found[0]
+    show = lambda v: "absent" if v is MISSING else _short(v)  # noqa: E731
+    return key, show(va), show(vb)
 
 
 def check_one_config(label: str, runs: list[Run]) -> None:

@@ -18,9 +18,9 @@ import pandas as pd
 
 from ctrl_bench import metrics, stats
 from ctrl_bench.results import (
-    LABELS,
     Run,
     TableError,
+    algo_label,
     check_one_config,
     config_value,
     find_runs,
@@ -125,6 +125,13 @@ TABLES = {
         baseline="dqn",
     ),
 }
+# what ``ctrl-bench table`` takes: a thesis table, or a study's own table (the studies'
+# registry will own this list)
+CHOICES = [*sorted(TABLES), "6.2", "mpql", "herding", "study"]
+CHOICES_HELP = (
+    "table number, or mpql (4.3.1) or herding (5.4.1): the claims of those studies; "
+    "study: learning and control metrics of every row under --runs (any env)"
+)
 
 # (column, header, decimals)
 METRICS = {
@@ -252,7 +259,7 @@ def build(table: str, root: Path) -> pd.DataFrame:
             compared = base is not None and key != (spec.baseline, None) and col in base
             if compared:
                 p = stats.welch_p(values, _values(base, col))
-            pap = paper[(paper["algorithm"] == LABELS.get(algo, algo)) & (paper["metric"] == col)]
+            pap = paper[(paper["algorithm"] == algo_label(algo)) & (paper["metric"] == col)]
             if omega is None:
                 pap = pap[pap["omega"].isna()]
             else:
@@ -501,7 +508,7 @@ def render(
     header, rows, n_sessions = _grid(tidy, METRICS[spec.kind], fmt, paper)
     caption = (
         f"Table {table}: {spec.title}. Mean ± std across sessions (S = {n_sessions}); bold: "
-        f"Welch's t-test against {LABELS[spec.baseline]} gives p < {ALPHA}; (n/S): sessions "
+        f"Welch's t-test against {algo_label(spec.baseline)} gives p < {ALPHA}; (n/S): sessions "
         "where the metric exists."
     )
     if any(col in POOLED for col, _h, _d in METRICS[spec.kind]):
@@ -516,7 +523,7 @@ def render(
         text += "\n" + _layout(
             header,
             rows,
-            _stats_caption(LABELS[spec.baseline], tidy, METRICS[spec.kind], paper),
+            _stats_caption(algo_label(spec.baseline), tidy, METRICS[spec.kind], paper),
             fmt,
         )
     return text
@@ -704,7 +711,7 @@ def mpql_sessions(root: Path) -> pd.DataFrame:
     runs = [r for r in find_runs(Path(root)) if r.config["algo"]["name"] == "mpql"]
     if not runs:
         raise TableError(f"{root}: no mpql runs")
-    check_one_config(LABELS["mpql"], runs)  # their sessions are pooled into one table
+    check_one_config(algo_label("mpql"), runs)  # their sessions are pooled into one table
     rows = []
     for run in runs:
         if "explore_share" not in run.episodes:

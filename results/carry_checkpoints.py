@@ -17,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ctrl_bench import checkpoints
+from ctrl_bench.run import checkpoints
 
 
 def main() -> None:

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from ctrl_bench import calibrate
-from ctrl_bench.records import GOAL, N_OUT
+from ctrl_bench.run.records import GOAL, N_OUT
 
 ROOT = Path(__file__).resolve().parent
 DIR = ROOT / "herding" / "calibration"
@@ -59,7 +59,7 @@ def ql_key(point: dict) -> str:
 
 
 def _train(task) -> dict:
-    from ctrl_bench.runner import run_session, session_seeds
+    from ctrl_bench.run import run_session, session_seeds
 
     pid, algo, s, spec = task
     raw = run_session(spec, s, session_seeds(spec.seed, spec.sessions)[s])
@@ -168,7 +168,8 @@ def read(stage: int) -> pd.DataFrame:
 
 
 def run(stage: int, jobs: int | None) -> None:
-    from ctrl_bench.runner import git_commit, machine, package_versions, usable_cores
+    from ctrl_bench.run.pool import usable_cores
+    from ctrl_bench.run.provenance import git_commit, machine, package_versions
 
     out = path(stage)
     done = set()

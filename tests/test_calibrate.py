@@ -11,7 +11,7 @@ import yaml
 from ctrl_bench import calibrate, cli
 from ctrl_bench.checks import ConfigError
 from ctrl_bench.config import build_spec
-from ctrl_bench.runner import run_session, session_seeds
+from ctrl_bench.run import run_session, session_seeds
 from ctrl_bench.scenarios import pendulum as pend
 
 

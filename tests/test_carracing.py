@@ -180,7 +180,10 @@ class _Interrupt(Exception):
 def test_an_interrupted_and_resumed_session_equals_an_uninterrupted_one(tmp_path):
     from dataclasses import replace
 
-    from ctrl_bench.runner import _read_resumes, machine, run_deep_session, session_seeds
+    from ctrl_bench.run import session_seeds
+    from ctrl_bench.run.engines.sb3 import run_deep_session
+    from ctrl_bench.run.provenance import machine
+    from ctrl_bench.run.store import read_resumes as _read_resumes
 
     spec = _tiny_car_spec()
     seed = session_seeds(spec.seed, 1)[0]
@@ -226,7 +229,7 @@ def test_car_run_writes_per_track_returns(cli, tmp_path):
 def test_car_racing_refuses_tabular_agents(cli, tmp_path):
     proc = cli("run", "env=carracing", "algo=ql", f"out={tmp_path}")
     assert proc.returncode == 2
-    allowed = "env=carracing runs ctdqn, ctqrdqn, dqn, qrdqn, random, tutor"
+    allowed = "env=carracing runs ctdqn, ctqrdqn, dqn, qrdqn, random, sb3, tutor"
     assert f"algo=ql is not allowed: {allowed}" in proc.stderr
 
 
@@ -266,8 +269,8 @@ def test_a_packed_checkpoint_carried_to_a_fresh_folder_resumes_exactly(tmp_path)
     import os
     from dataclasses import replace
 
-    from ctrl_bench import checkpoints
-    from ctrl_bench.runner import run_deep_session, session_progress, session_seeds
+    from ctrl_bench.run import checkpoints, session_progress, session_seeds
+    from ctrl_bench.run.engines.sb3 import run_deep_session
 
     spec = _tiny_car_spec()
     seed = session_seeds(spec.seed, 1)[0]
@@ -310,7 +313,7 @@ def test_a_packed_checkpoint_carried_to_a_fresh_folder_resumes_exactly(tmp_path)
 
 
 def test_pack_dedupes_frames_and_leaves_other_arrays_alone():
-    from ctrl_bench import checkpoints
+    from ctrl_bench.run import checkpoints
 
     rng = np.random.default_rng(0)
     frames = rng.integers(0, 256, (7, 4, 5), dtype=np.uint8)
@@ -336,7 +339,7 @@ def test_carrying_keeps_finished_sessions_and_never_overwrites_newer_local_work(
     import lzma
     import os
 
-    from ctrl_bench import checkpoints
+    from ctrl_bench.run import checkpoints
 
     src, carried, back = tmp_path / "runs", tmp_path / "carried", tmp_path / "back"
     run = src / "t" / "row=a"

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import torch
 
-from ctrl_bench import checkpoints
-from ctrl_bench.checkpoints import CheckpointError
+from ctrl_bench.run import checkpoints
+from ctrl_bench.run.checkpoints import CheckpointError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CARRY = os.path.join(ROOT, "results", "carry_checkpoints.py")
@@ -106,7 +106,8 @@ def _real_state(tmp_path) -> dict:
 
     from ctrl_bench.cli import _compose
     from ctrl_bench.config import build_spec
-    from ctrl_bench.runner import run_deep_session, session_seeds
+    from ctrl_bench.run import session_seeds
+    from ctrl_bench.run.engines.sb3 import run_deep_session
 
     args = ["env=pendulum", "algo=ctdqn", "omega=0.5", "sessions=1", "episodes=5", "steps=40",
             "algo.net_arch=[16]", "algo.buffer_size=500", "algo.batch_size=16",

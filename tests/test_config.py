@@ -37,6 +37,7 @@ def test_groups_are_populated():
         "ctsac",
         "td3",
         "cttd3",
+        "sb3",
     }
     assert {"table5_1", "table5_2", "demo", "mpql"} <= set(GROUPS["experiment"])
 
@@ -50,7 +51,7 @@ THESIS_ENVS = ["carracing", "herding", "lunar", "pendulum", "lunar_continuous",
 COMBOS = [
     (env, algo, env)  # each env with its own tutor
     for env, algo in itertools.product(THESIS_ENVS, GROUPS["algo"])
-    if (env == "pendulum" and algo not in CONTINUOUS)
+    if (env == "pendulum" and algo not in CONTINUOUS | {"sb3"})  # sb3: test_user_algorithms
     or (env in ("lunar", "carracing") and algo in DEEP | POLICIES)  # no tabular view
     or (env.endswith("_continuous") and algo in CONTINUOUS | POLICIES)
     or (env == "herding" and algo in HERDING)
@@ -182,6 +183,9 @@ BAD = [
     (["algo=dqn", "env.x0_random=true"], "env.x0_random"),
     (["env=pendulum_continuous", "algo=td3", "algo.action_noise=-0.1"], "algo.action_noise"),
     (["env=pendulum_continuous", "algo=sac", "algo.kwargs=3"], "algo.kwargs"),
+    (["algo=ql", "algo._target_=ctrl_bench.agents.catalog.NOPE"], "algo._target_"),
+    (["algo=ql", "algo._target_=ctrl_bench.agents.catalog.CTQL"], "algo.name"),
+    (["env=pendulum_continuous", "algo=sb3", "algo.class=nowhere:Nothing"], "algo.class"),
     (["env=pendulum_continuous", "algo=sac", "+algo.kwargs.nope=1"], "algo.kwargs.nope"),
     (["env=pendulum_continuous", "algo=sac", "+algo.kwargs.gamma=0.9"], "algo.kwargs.gamma"),
     (["env=lunar", "algo=qrdqn", "+algo.kwargs.train_freq=4"], "algo.kwargs.train_freq"),

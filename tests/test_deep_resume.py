@@ -4,8 +4,9 @@ checkpoints and run again writes the records of an uninterrupted run, byte for b
 import numpy as np
 import pytest
 
-from ctrl_bench import checkpoints, cli, runner
+from ctrl_bench import cli
 from ctrl_bench.agents import ctdqn
+from ctrl_bench.run import checkpoints, pool
 
 TINY = ["algo=ctdqn", "omega=0.5", "sessions=1", "episodes=6", "jobs=1", "algo.net_arch=[16]",
         "algo.buffer_size=2000", "algo.batch_size=16", "algo.snapshot_episode=3"]  # fmt: skip
@@ -30,7 +31,7 @@ def _stop_after(monkeypatch, episodes: int) -> None:
 
     monkeypatch.setattr(ctdqn, "EpisodeRecorder", Recorder)
     seen = {"n": 0}
-    real = runner.Progress.episodes
+    real = pool.Progress.episodes
 
     def episodes_done(self, session, n):
         real(self, session, n)
@@ -38,7 +39,7 @@ def _stop_after(monkeypatch, episodes: int) -> None:
         if seen["n"] == episodes:
             raise _Interrupt
 
-    monkeypatch.setattr(runner.Progress, "episodes", episodes_done)
+    monkeypatch.setattr(pool.Progress, "episodes", episodes_done)
 
 
 @pytest.mark.parametrize("engine", ["gym", "fast"])

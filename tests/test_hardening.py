@@ -11,13 +11,15 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from conftest import ROOT
 
-from ctrl_bench import __version__, rundir, runner
+from ctrl_bench import __version__, io
 from ctrl_bench import cli as cli_mod
+from ctrl_bench.run import orchestrate, pool, provenance, rundir, session_seeds
 
 TINY = ["algo=ql", "sessions=2", "episodes=20", "jobs=1", "seed=0"]
 SLOW = ["algo=pctql", "engine=gym", "episodes=150", "steps=200", "seed=7"]  # seconds a session
@@ -146,7 +148,7 @@ def test_a_second_process_is_refused_naming_the_holder_and_fresh_deletes_nothing
 def test_the_lock_of_a_killed_holder_is_taken_over(cli, tmp_path):
     out = tmp_path / "run"
     hold = (
-        "import sys, time\nfrom pathlib import Path\nfrom ctrl_bench import rundir\n"
+        "import sys, time\nfrom pathlib import Path\nfrom ctrl_bench.run import rundir\n"
         "with rundir.RunLock(Path(sys.argv[1]), ['holder']):\n"
         "    print('held', flush=True)\n    time.sleep(600)\n"
     )
@@ -267,7 +269,6 @@ def test_the_runner_and_progress_refuse_a_checkpoint_carrying_code(cli, tmp_path
 
 @pytest.mark.parametrize("engine", ["gym", "fast"])
 def test_a_checkpoint_of_another_seed_is_refused_naming_it(cli, tmp_path, monkeypatch, engine):
-    from ctrl_bench import runner
     from ctrl_bench.agents import ctdqn
 
     deep = ["env=pendulum", "algo=ctdqn", "sessions=1", "episodes=4", "steps=30", "jobs=1",
@@ -285,7 +286,7 @@ def test_a_checkpoint_of_another_seed_is_refused_naming_it(cli, tmp_path, monkey
             return going
 
     seen = []
-    real = runner.Progress.episodes
+    real = pool.Progress.episodes
 
     def stop_after_three(self, session, n):  # the fast engine's episode end
         real(self, session, n)
@@ -295,7 +296,7 @@ def test_a_checkpoint_of_another_seed_is_refused_naming_it(cli, tmp_path, monkey
 
     with monkeypatch.context() as m:  # seed 1 stops after its episode-2 checkpoint
         m.setattr(ctdqn, "EpisodeRecorder", StopAfterThree)
-        m.setattr(runner.Progress, "episodes", stop_after_three)
+        m.setattr(pool.Progress, "episodes", stop_after_three)
         m.setenv("HYDRA_FULL_ERROR", "1")
         with pytest.raises(Stop):
             cli_mod.main(["run", *deep, "seed=1", f"out={tmp_path}/b"])
@@ -315,7 +316,7 @@ def test_a_checkpoint_that_cannot_be_written_is_a_write_error(tmp_path):
     """torch reports a failed write as RuntimeError; the checkpoint writer names the file."""
     code = (
         "import resource, signal, sys, torch\n"
-        "from ctrl_bench import checkpoints, io\n"
+        "from ctrl_bench import io\nfrom ctrl_bench.run import checkpoints\n"
         "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n"
         "resource.setrlimit(resource.RLIMIT_FSIZE, (10_000, 10_000))\n"
         "try:\n"
@@ -379,8 +380,8 @@ def test_a_failing_disk_mid_run_keeps_the_finished_sessions(tmp_path):
 def test_the_disk_error_of_a_real_write_names_the_file(tmp_path):
     target = tmp_path / "folder"
     target.mkdir()
-    with pytest.raises(runner.io.WriteError, match=str(target)):
-        runner.io.write_text(target, "x")  # a folder in the way of a file
+    with pytest.raises(io.WriteError, match=str(target)):
+        io.write_text(target, "x")  # a folder in the way of a file
 
 
 def test_records_that_cannot_fit_in_memory_are_refused(cli, tmp_path):
@@ -565,14 +566,15 @@ def test_sessions_are_submitted_as_workers_free_up(monkeypatch):
             fut.add_done_callback(lambda _f: in_flight.__setitem__(0, in_flight[0] - 1))
             return fut
 
-    monkeypatch.setattr(runner, "ProcessPoolExecutor", Counting)
+    monkeypatch.setattr(pool, "ProcessPoolExecutor", Counting)
     cfg = cli_mod._compose(["algo=ql", "sessions=12", "episodes=2", "steps=20", "jobs=2", "out=x"])
     from omegaconf import OmegaConf
 
     spec = config.build_spec(OmegaConf.to_container(cfg, resolve=True))
-    todo = dict(enumerate(runner.session_seeds(0, 12)))
-    progress = runner.Progress(12, 2, "t", quiet=True)
-    done = sorted(r["session"] for r in runner._iter_sessions(spec, todo, progress))
+    todo = dict(enumerate(session_seeds(0, 12)))
+    progress = pool.Progress(12, 2, "t", quiet=True)
+    job = SimpleNamespace(spec=spec, todo=todo, prints={}, run_dir="unused")
+    done = sorted(r["session"] for r in orchestrate._sessions(job, progress, []))
     assert done == list(range(12))
     assert peak[0] <= 2
 
@@ -598,7 +600,7 @@ def test_a_killed_invocation_stays_in_the_history(cli, tmp_path):
     proc = _popen([*args, f"out={out}"], start_new_session=True)
     _wait_for(out / "sessions" / "session_0000.npz", proc)
     started = json.loads((out / "run.json").read_text())
-    assert started["status"] == "running" and started["git_commit"] == runner.git_commit()
+    assert started["status"] == "running" and started["git_commit"] == provenance.git_commit()
     os.killpg(proc.pid, signal.SIGKILL)
     proc.communicate()
     cli(*args, f"out={out}", check=True)

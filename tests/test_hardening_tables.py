@@ -312,7 +312,7 @@ def test_runs_of_different_seeds_pool_into_one_row(cli, made, tmp_path):
 
 
 def test_a_key_added_later_equals_its_default(made, tmp_path):
-    """runner.NEW_KEY_DEFAULTS: algo.policy missing from one config, "mlp" in the other."""
+    """rundir.NEW_KEY_DEFAULTS: algo.policy missing from one config, "mlp" in the other."""
     _copy(made[0], tmp_path, "a")
     b = _copy(made[1], tmp_path, "b")
     _edit_config(b, algo__policy="mlp")

@@ -1,4 +1,4 @@
-"""The fast deep engine (ctrl_bench.agents.lockstep): one update against stable-baselines3's,
+"""The fast deep engine (ctrl_bench.run.engines.lockstep): one update against stable-baselines3's,
 who acts, determinism, and sessions that do not depend on their stack."""
 
 import gymnasium as gym
@@ -7,9 +7,9 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from ctrl_bench.agents import lockstep as L
 from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
-from ctrl_bench.records import LENGTH, SOURCES
+from ctrl_bench.run.engines import lockstep as L
+from ctrl_bench.run.records import LENGTH, SOURCES
 
 TINY = ["sessions=3", "episodes=3", "steps=60", "algo.net_arch=[16]", "algo.buffer_size=500",
         "algo.batch_size=8", "algo.snapshot_episode=2"]  # fmt: skip
@@ -25,7 +25,7 @@ def _spec(*overrides, env="pendulum"):
 
 
 def _train(spec, indices=None):
-    from ctrl_bench.runner import run_group, session_seeds
+    from ctrl_bench.run import run_group, session_seeds
 
     seeds = session_seeds(spec.seed, spec.sessions)
     indices = range(spec.sessions) if indices is None else indices
@@ -422,8 +422,8 @@ def _reference_with_its_draws(spec, seed, monkeypatch):
     acted at each step)."""
     from stable_baselines3.common.buffers import ReplayBuffer
 
-    from ctrl_bench import runner
     from ctrl_bench.agents import tutored
+    from ctrl_bench.run.engines import sb3 as runner
 
     acted, coins, rows, models = [], [], [], []
     sample, get, build = (tutored.TutoredExploration._sample_action,
@@ -484,7 +484,7 @@ def test_a_run_on_the_references_draws_trains_the_references_network(env, overri
     the reference's to 1e-6 after hundreds of updates (they part by float rounding only).
     (The records are compared exactly: a greedy step whose two best Q-values were within
     rounding of each other could pick another action on another CPU; none does here.)"""
-    from ctrl_bench.runner import session_seeds
+    from ctrl_bench.run import session_seeds
 
     monkeypatch.setitem(gym.registry, "LockstepEdge-v0", gym.envs.registration.EnvSpec(
         "LockstepEdge-v0", entry_point=_Edge, max_episode_steps=40))  # fmt: skip
@@ -654,7 +654,7 @@ def test_a_nan_weight_stops_the_session_with_a_numerical_fault(monkeypatch):
         return grads, loss
 
     monkeypatch.setattr(L, "td_gradients", poisoned)
-    with pytest.raises(NumericalFault, match="session 0, episode 1: a NaN or infinite Q-net"):
+    with pytest.raises(NumericalFault, match="session 0, episode 1: a NaN or infinite network w"):
         _train(_spec("sessions=1", "episodes=2"))
 
 

@@ -16,8 +16,15 @@ import pandas as pd
 import pytest
 
 PINS = Path(__file__).resolve().parent / "pins"
-FILES = ("episodes.csv", "control.csv", "greedy.csv", "tracks.csv", "first_episode.csv",
-         "samples.csv", "daily.csv")
+FILES = (
+    "episodes.csv",
+    "control.csv",
+    "greedy.csv",
+    "tracks.csv",
+    "first_episode.csv",
+    "samples.csv",
+    "daily.csv",
+)
 DEEP = ["sessions=1", "episodes=2", "jobs=1", "algo.buffer_size=500", "algo.batch_size=8"]
 RUNS = {
     "pendulum_ql": ["algo=ql", "sessions=2", "episodes=25", "seed=1"],
@@ -78,7 +85,7 @@ def test_a_tiny_run_records_what_its_pin_says(name, tmp_path):
         assert list(have.columns) == list(want.columns), f
         assert have.shape == want.shape, f
         for col in want.columns:
-            if not pd.api.types.is_numeric_dtype(want[col]):  # names (the epidemic's regions): exactly
+            if not pd.api.types.is_numeric_dtype(want[col]):  # names (regions): exactly
                 assert have[col].tolist() == want[col].tolist(), f"{name}: {f}, column {col}"
                 continue
             a, b = have[col].to_numpy(dtype=float), want[col].to_numpy(dtype=float)

@@ -14,8 +14,8 @@ import pytest
 import yaml
 
 from ctrl_bench import cli, report, tables
-from ctrl_bench.records import CONTROL_COLUMNS, EPISODE_COLUMNS
 from ctrl_bench.results import TableError
+from ctrl_bench.run.records import CONTROL_COLUMNS, EPISODE_COLUMNS
 
 ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "results" / "deep" / "runs" / "table5_5"

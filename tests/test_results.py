@@ -9,8 +9,8 @@ import yaml
 from scipy import stats as st
 
 from ctrl_bench import results, tables
-from ctrl_bench.records import CONTROL_COLUMNS, EPISODE_COLUMNS, GREEDY_COLUMNS
 from ctrl_bench.results import TableError
+from ctrl_bench.run.records import CONTROL_COLUMNS, EPISODE_COLUMNS, GREEDY_COLUMNS
 
 E, N, S = 12, 4, 3
 

@@ -5,7 +5,7 @@ import json
 import pandas as pd
 import pytest
 
-from ctrl_bench.runner import CONTROL_COLUMNS, EPISODE_COLUMNS
+from ctrl_bench.run.records import CONTROL_COLUMNS, EPISODE_COLUMNS
 
 
 def test_ctql_run_writes_four_files_and_is_reproducible(cli, tmp_path):
@@ -176,7 +176,7 @@ def test_a_preset_sweep_combines_with_a_command_line_sweep(cli, tmp_path):
 
 
 def test_progress_logs_a_line_now_and_then_when_not_on_a_terminal(capsys):
-    from ctrl_bench.runner import Progress
+    from ctrl_bench.run.pool import Progress
 
     quiet_for_an_hour = Progress(1, 10, "run", log_every=3600)
     quiet_for_an_hour.episodes(0, 4)

@@ -291,11 +291,15 @@ def _imports(path: Path) -> set[str]:
     return names
 
 
-@pytest.mark.parametrize("module", ["runner", "config"])
+CORE = ["config", "cli", "run.orchestrate", "run.store", "run.engines.sb3", "run.pool"]
+
+
+@pytest.mark.parametrize("module", CORE)
 def test_the_core_imports_no_scenario(module):
-    imported = _imports(PACKAGE / f"{module}.py")
+    path = PACKAGE / f"{module.replace('.', '/')}.py"
+    imported = _imports(path)
     assert not [m for m in imported if m.startswith("ctrl_bench.scenarios")], imported
-    src = (PACKAGE / f"{module}.py").read_text()
+    src = path.read_text()
     for name in ("pendulum", "lunar", "herding", "carracing"):
         assert f'"{name}"' not in src, f"{module}.py compares an env name: {name}"
     code = f"import sys, ctrl_bench.{module}; print([m for m in sys.modules if 'scenarios' in m])"

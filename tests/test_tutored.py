@@ -13,7 +13,7 @@ from stable_baselines3 import SAC
 
 from ctrl_bench import CTQRDQN, CTSAC, CTTD3, EpisodeRecorder, cli
 from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
-from ctrl_bench.records import SOURCES
+from ctrl_bench.run.records import SOURCES
 from ctrl_bench.scenarios import lunar, pendulum
 
 ACTOR_CRITIC = dict(learning_starts=0, buffer_size=2000, batch_size=16, train_freq=8,

@@ -1,5 +1,6 @@
 # Control-tutored Q-learning: the tutor acts while max_u Q(x,u) <= 0, Q0 = 0 (eq. 5.8).
 # Same learning parameters as QL.
+_target_: ctrl_bench.agents.catalog.CTQL  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
 name: ctql
 alpha: 0.8             # learning rate (4.3.1)
 gamma: 0.99            # discount factor (4.3.1)

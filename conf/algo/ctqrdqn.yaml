@@ -3,4 +3,5 @@
 defaults:
   - qrdqn
   - _self_
+_target_: ctrl_bench.agents.catalog.CTQRDQN  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
 name: ctqrdqn

@@ -3,4 +3,5 @@
 defaults:
   - sac
   - _self_
+_target_: ctrl_bench.agents.catalog.CTSAC  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
 name: ctsac

@@ -3,4 +3,5 @@
 defaults:
   - td3
   - _self_
+_target_: ctrl_bench.agents.catalog.CTTD3  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
 name: cttd3

@@ -3,6 +3,7 @@
 # max_u Q(x,u) <= sigma, greedy above; reward (3.9) plus the correction (4.5) on
 # G = {x : ||x - x*|| < d_bar}, with c_in and c_exit from Proposition 4.2.2 (formulas of 4.3.1).
 algo:
+  _target_: ctrl_bench.agents.catalog.MPQL  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
   name: mpql
   alpha: 0.8           # learning rate (4.3.1)
   gamma: 0.99          # discount factor (4.3.1)

@@ -1,5 +1,6 @@
 # Probabilistic CTQL: tutor action g(x) with probability omega (top-level key), eq. (5.10).
 # Same learning parameters as QL.
+_target_: ctrl_bench.agents.catalog.PCTQL  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
 name: pctql
 alpha: 0.8             # learning rate (4.3.1)
 gamma: 0.99            # discount factor (4.3.1)

@@ -1,6 +1,7 @@
 # QR-DQN (sb3-contrib), the CTQRDQN class with omega = 0 (ctrl_bench/agents/tutored.py);
 # Discrete actions. Trained as A.1 trains DQN (env.dqn: a minibatch every step, constant
 # epsilon, the target copied at each episode end); its own key: the number of quantiles.
+_target_: ctrl_bench.agents.catalog.QRDQN  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
 name: qrdqn
 engine: gym            # no fast engine for QR-DQN: sb3-contrib trains it
 policy: ${oc.select:env.dqn.policy,mlp}  # mlp, or cnn on pixels (car racing)

@@ -1,4 +1,5 @@
 # Uniformly random actions, no learning (a baseline).
+_target_: ctrl_bench.agents.catalog.RANDOM  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
 name: random
 alpha: 0.8
 gamma: 0.99

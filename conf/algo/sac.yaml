@@ -1,6 +1,7 @@
 # SAC (stable-baselines3), the CTSAC class with omega = 0 (ctrl_bench/agents/tutored.py); Box
 # actions only. Hyperparameters: the env's env.sac block (rl-baselines3-zoo's tuned set where
 # one exists), else stable-baselines3's defaults, the values after the commas below.
+_target_: ctrl_bench.agents.catalog.SAC  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
 name: sac
 engine: gym            # no fast engine for SAC: stable-baselines3 trains it
 policy: mlp

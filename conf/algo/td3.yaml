@@ -1,6 +1,7 @@
 # TD3 (stable-baselines3), the CTTD3 class with omega = 0 (ctrl_bench/agents/tutored.py); Box
 # actions only. Hyperparameters: the env's env.td3 block (rl-baselines3-zoo's tuned set where
 # one exists), else stable-baselines3's defaults, the values after the commas below.
+_target_: ctrl_bench.agents.catalog.TD3  # the algorithm's declaration (ctrl_bench/agents/catalog.py)
 name: td3
 engine: gym            # no fast engine for TD3: stable-baselines3 trains it
 policy: mlp

@@ -18,8 +18,9 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import polyak_update
 
-from ctrl_bench import records
 from ctrl_bench.agents.tutored import EpsilonGreedyTutoring
+from ctrl_bench.run import records
+from ctrl_bench.run.protocol import EpisodeTally
 
 
 class CTDQN(EpsilonGreedyTutoring, DQN):
@@ -70,26 +71,21 @@ class EpisodeRecorder(BaseCallback):
         super().__init__()
         self.episodes = episodes
         self.on_episode = on_episode
-        self.out = records.empty(episodes)  # one row per episode: records.OUT
-        self.e = 0
-        self._ret = 0.0
-        self._len = 0
-        self._counts = np.zeros(records.N_OUT - records.SOURCES)
+        self.tally = EpisodeTally(episodes)  # one row per episode: records.OUT
+
+    @property
+    def out(self):
+        return self.tally.out
+
+    @property
+    def e(self) -> int:
+        return self.tally.e
 
     def _on_step(self) -> bool:
-        self._ret += float(self.locals["rewards"][0])
-        self._len += 1
-        self._counts[self.model.last_source] += 1
+        self.tally.step(self.locals["rewards"][0], self.model.last_source)
         if not self.locals["dones"][0]:
             return True
-        info = self.locals["infos"][0]
-        row = self.out[self.e]
-        row[records.RETURN], row[records.LENGTH] = self._ret, self._len
-        row[records.GOAL] = float(info.get("goal", False))
-        row[records.SOURCES : records.N_OUT] = self._counts
-        self.e += 1
-        self._ret, self._len = 0.0, 0
-        self._counts[:] = 0
+        self.tally.close(self.locals["infos"][0].get("goal", False))
         if self.on_episode is not None:
             self.on_episode(self.e, self)
         return self.e < self.episodes
@@ -221,6 +217,6 @@ class Checkpoint(BaseCallback):
         # straddle an episode's end, and a save there could not replay the episode begun
         e, rec = self.recorder.e, self.recorder
         due = e // self.every > self._saved // self.every
-        if due and rec._len == 0 and e < rec.episodes:
+        if due and rec.tally.length == 0 and e < rec.episodes:
             self.save(training_state(self.model, self.env))
             self._saved = e

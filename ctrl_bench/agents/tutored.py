@@ -16,14 +16,17 @@ The tutor is any callable from one observation, as the env returns it, to an act
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
 from gymnasium import spaces
 from sb3_contrib import QRDQN
 from stable_baselines3 import DQN, SAC, TD3
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
+from ctrl_bench.run.protocol import WARMUP, who_acts
 
 
 class TutoredExploration:
@@ -57,16 +60,26 @@ class TutoredExploration:
             raise ValueError(f"{type(self).__name__} records who acted per step: one env only")
 
     def _sample_action(self, learning_starts, action_noise=None, n_envs=1):
-        if self.num_timesteps < learning_starts:  # SB3's warm-up of uniform random actions
+        # eq. (5.10) with epsilon^c = 0: the tutor with probability omega, else the algorithm's
+        # own exploration (the protocol the fast engine follows too). SB3 draws its exploration
+        # from numpy's global RNG (seeded by its seed); so do the coins, each only when needed.
+        who = who_acts(np.random.rand, self.num_timesteps, learning_starts, self.omega,
+                       self._epsilon())  # fmt: skip
+        if who == WARMUP:  # SB3's warm-up of uniform random actions
             self.last_source = SRC_RANDOM
             return super()._sample_action(learning_starts, action_noise, n_envs)
-        # eq. (5.10) with epsilon^c = 0: the tutor with probability omega, else the algorithm's
-        # own exploration. SB3 draws its exploration from numpy's global RNG (seeded by its
-        # seed); so does the coin, and only when omega > 0.
-        if self.omega > 0.0 and np.random.rand() < self.omega:  # noqa: NPY002
-            self.last_source = SRC_TUTOR
+        self.last_source = who
+        if who == SRC_TUTOR:
             return self._tutor_action(self._last_obs[0])
+        if who == SRC_RANDOM:  # epsilon's random action, as DQN.predict draws it
+            action = np.array([self.action_space.sample()])
+            return action, action
         return self._own_action(learning_starts, action_noise, n_envs)
+
+    def _epsilon(self) -> float | None:
+        """The probability of a random action of an epsilon-greedy algorithm; None: the
+        algorithm explores its own way (SAC's sampling, TD3's noise)."""
+        return None
 
     def _tutor_action(self, obs) -> tuple[np.ndarray, np.ndarray]:
         """(the env's action, the replay buffer's action) of the tutor on one observation."""
@@ -81,7 +94,6 @@ class TutoredExploration:
 
     def _own_action(self, learning_starts, action_noise, n_envs):
         """The algorithm's own exploration (SAC's sampling, TD3's noise), by the agent."""
-        self.last_source = SRC_GREEDY
         return super()._sample_action(learning_starts, action_noise, n_envs)
 
 
@@ -89,14 +101,11 @@ class EpsilonGreedyTutoring(TutoredExploration):
     """The mixin on a Q-learner with epsilon-greedy exploration (DQN, QR-DQN): its own
     exploration is recorded as a random action or a greedy one."""
 
+    def _epsilon(self) -> float:
+        return self.exploration_rate  # DQN's schedule, updated by DQN._on_step
+
     def _own_action(self, learning_starts, action_noise, n_envs):
-        # epsilon-greedy as DQN.predict does it, the same draws in the same order
-        if np.random.rand() < self.exploration_rate:  # noqa: NPY002
-            action = np.array([self.action_space.sample()])
-            self.last_source = SRC_RANDOM
-        else:
-            action, _ = self.policy.predict(self._last_obs, deterministic=True)
-            self.last_source = SRC_GREEDY
+        action, _ = self.policy.predict(self._last_obs, deterministic=True)  # as DQN.predict
         return action, action
 
 
@@ -129,5 +138,24 @@ class CTQRDQN(EpsilonGreedyTutoring, QRDQN):
     """
 
 
-# the untutored algorithm under each name (its tutored class is ``CT`` + it)
-ALGORITHMS = {"dqn": DQN, "qrdqn": QRDQN, "sac": SAC, "td3": TD3}
+@functools.cache
+def tutored_class(cls: type) -> type:
+    """The tutored class of an off-policy stable-baselines3 class: ``cls`` itself when it is
+    tutored already, else ``CT<Name>``, the mixin over it (its epsilon-greedy form over DQN's
+    family). Made once per class, in the process that trains it.
+
+    :raises TypeError: ``cls`` is not an ``OffPolicyAlgorithm``
+    """
+    if isinstance(cls, type) and issubclass(cls, TutoredExploration):
+        return cls
+    if not (isinstance(cls, type) and issubclass(cls, OffPolicyAlgorithm)):
+        raise TypeError(f"{cls!r} is not an off-policy stable-baselines3 algorithm class")
+    mixin = EpsilonGreedyTutoring if issubclass(cls, (DQN, QRDQN)) else TutoredExploration
+    return type(f"CT{cls.__name__}", (mixin, cls), {"__module__": cls.__module__,
+                "__doc__": f"{cls.__name__} with tutored exploration (eq. 5.10)."})  # fmt: skip
+
+
+def untutored(cls: type) -> type:
+    """The stable-baselines3 class under a tutored one (``CTDQN`` -> ``DQN``): the first class
+    of its method order that is not the mixin's (whose signature names the arguments)."""
+    return next(c for c in cls.__mro__ if not issubclass(c, TutoredExploration))

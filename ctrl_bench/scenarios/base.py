@@ -29,8 +29,8 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from ctrl_bench import records
-from ctrl_bench.records import check_finite, raw  # noqa: F401 - the scenarios' helpers
+from ctrl_bench.run import records
+from ctrl_bench.run.records import check_finite, raw  # noqa: F401 - the scenarios' helpers
 from ctrl_bench.tutors import TutorSpec
 
 

@@ -19,9 +19,10 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
-from ctrl_bench import metrics, records
+from ctrl_bench import metrics
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.checks import ConfigError, get, is_int, is_real, real
+from ctrl_bench.run import records
 from ctrl_bench.scenarios.base import GoalReturn, Grid, Scenario, check_finite, raw
 
 

@@ -15,8 +15,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ctrl_bench import metrics, records
+from ctrl_bench import metrics
 from ctrl_bench.checks import ConfigError, get, integer, is_matrix, real
+from ctrl_bench.run import records
 from ctrl_bench.scenarios.base import Scenario, TutorSpec, check_finite, raw
 
 ENV_ID = "ctrl_bench/Herding-v0"  # registered by ``import ctrl_bench``

@@ -30,7 +30,7 @@ from numba import njit
 from ctrl_bench import design, metrics
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.checks import ConfigError, choice, get, integer, is_matrix, is_real, real
-from ctrl_bench.records import GOAL, LENGTH, N_OUT, RETURN, SOURCES
+from ctrl_bench.run.records import GOAL, LENGTH, N_OUT, RETURN, SOURCES
 from ctrl_bench.scenarios import ReplayableReset
 from ctrl_bench.scenarios.base import Scenario, TutorSpec, check_finite, raw
 
@@ -192,7 +192,7 @@ def _in_window(k, steps, goal_window):
     return k >= steps - goal_window
 
 
-OUT_COLUMNS = N_OUT  # ctrl_bench.records.OUT: return, length, goal, a step count per source
+OUT_COLUMNS = N_OUT  # ctrl_bench.run.records.OUT: return, length, goal, a step count per source
 
 
 @njit(cache=True)

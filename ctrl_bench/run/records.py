@@ -86,7 +86,7 @@ def trajectory_frame(session: int, traj: np.ndarray) -> pd.DataFrame:
 
 
 def raw(session: int, out: np.ndarray, traj: np.ndarray, control: dict, first=None) -> dict:
-    """A session's raw results: the per-episode array (:data:`ctrl_bench.records.OUT`), the
+    """A session's raw results: the per-episode array (:data:`ctrl_bench.run.records.OUT`), the
     greedy record, the control metrics and, when kept, the first training episode."""
     keys = CONTROL_COLUMNS[1:]
     ctrl = np.array([np.nan if control.get(k) is None else control[k] for k in keys])

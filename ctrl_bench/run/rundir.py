@@ -13,6 +13,7 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
+import math
 import os
 import re
 import socket
@@ -66,10 +67,16 @@ LEGACY_TARGETS = {
 
 def key_defaults(config: dict) -> dict:
     """The dotted keys a config of an older layout may lack, with the values that reproduce
-    it: :data:`NEW_KEY_DEFAULTS`, and the targets its ``env.name`` stood for."""
+    it: :data:`NEW_KEY_DEFAULTS`, the targets its ``env.name`` stood for, and the declaration
+    its ``algo.name`` stood for."""
+    from ctrl_bench.agents.catalog import builtin_target
+
     env = config.get("env") if isinstance(config, dict) else None
     name = env.get("name") if isinstance(env, dict) else None
     out = dict(NEW_KEY_DEFAULTS)
+    algo = config.get("algo") if isinstance(config, dict) else None
+    if isinstance(algo, dict) and "_target_" not in algo and builtin_target(algo.get("name")):
+        out["algo._target_"] = builtin_target(algo["name"])
     if isinstance(name, str):
         out.update(SCENARIO_KEY_DEFAULTS.get(name, {}))
     if isinstance(name, str) and name in LEGACY_TARGETS and "_target_" not in env:
@@ -221,6 +228,7 @@ def fingerprint(config: dict, session: int, seed) -> str:
     if legacy is not None:  # a thesis scenario and its own tutor: as before they were named
         named = {"env._target_": legacy[0], "tutor._target_": legacy[1]}
         cfg = without(cfg, [k for k, v in named.items() if dotted(cfg, k) == v])
+    cfg = _without_builtin_algo_target(cfg)
     what = {
         "config": _canonical(cfg),
         "session": int(session),
@@ -228,6 +236,17 @@ def fingerprint(config: dict, session: int, seed) -> str:
     }
     blob = json.dumps(what, sort_keys=True, default=str).encode()
     return hashlib.sha256(blob).hexdigest()[:32]
+
+
+def _without_builtin_algo_target(cfg: dict) -> dict:
+    """A built-in algorithm's ``algo._target_`` is what its name stood for before algorithms
+    declared themselves: left out of the fingerprint, so that older runs resume."""
+    from ctrl_bench.agents.catalog import builtin_target
+
+    target = dotted(cfg, "algo._target_")
+    if target is not None and builtin_target(dotted(cfg, "algo.name")) == target:
+        return without(cfg, ["algo._target_"])
+    return cfg
 
 
 def dotted(config: dict, key: str, default=None):
@@ -238,3 +257,63 @@ def dotted(config: dict, key: str, default=None):
             return default
         node = node[part]
     return node
+
+
+MISSING = object()  # a key one config lacks (:func:`differences`)
+
+
+def flat(config: dict, prefix: str = "") -> dict:
+    """A nested config as one level of dotted keys (an empty dict stays a value)."""
+    out = {}
+    for key, value in config.items():
+        if isinstance(value, dict) and value:
+            out.update(flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _number(v) -> bool:
+    if not isinstance(v, int | float) or isinstance(v, bool):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an int beyond any float
+        return False
+
+
+def same(a, b) -> bool:
+    """One setting: equal values of one type, or equal numbers (1 and 1.0); NaN equals NaN."""
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return type(a) is type(b) and a == b or _number(a) and _number(b) and a == b
+
+
+def strictly_same(a, b) -> bool:
+    """One value of one type (1 and 1.0 differ)."""
+    return type(a) is type(b) and a == b
+
+
+def differences(
+    a: dict, b: dict, skip=(), defaults: bool = True, equal=same
+) -> list[tuple[str, object, object]]:
+    """The dotted keys (sorted) in which two configs differ, with both values (:data:`MISSING`
+    where one lacks the key), less the keys ``skip``.
+
+    :param defaults: a key added after some runs were made (:func:`key_defaults`) and missing
+        from one config equals its default there (False: it differs)
+    :param equal: when two values are one setting (:func:`same`, or :func:`strictly_same`)
+    """
+    fa, fb = flat(a), flat(b)
+    defaults = {**key_defaults(a), **key_defaults(b)} if defaults else {}
+    out = []
+    for key in sorted(set(fa) | set(fb)):
+        if key in skip:
+            continue
+        va, vb = fa.get(key, MISSING), fb.get(key, MISSING)
+        default = defaults.get(key, MISSING)
+        ca = default if va is MISSING else va
+        cb = default if vb is MISSING else vb
+        if ca is MISSING or cb is MISSING or not equal(ca, cb):
+            out.append((key, va, vb))
+    return out
