@@ -58,17 +58,24 @@ KINDS = {
 }
 
 
+def _pendulum(name: str):
+    """The deep pendulum's scenario as conf/env/NAME.yaml states it, reward (3.9)."""
+    from ctrl_bench import compose
+
+    return pend.Pendulum.from_config(compose([f"env={name}", "env.reward=gym"], validate=False))
+
+
 def sps(kind: str, steps: int) -> float:
     omega = 0.0 if kind.endswith("0") else 0.05
     if kind.startswith(("dqn", "ctdqn")):
-        env = pend.Pendulum(reward="gym").make_deep_env(400)
+        env = _pendulum("pendulum").make_deep_env(400)
         if kind == "dqn":
             model = DQN("MlpPolicy", env, **KW)
         else:
             tutor = pend.PolePlacementTutor([5.83, 1.83])
             model = CTDQN("MlpPolicy", env, tutor=tutor, omega=omega, **KW)
     else:
-        env = pend.Pendulum(reward="gym", continuous=True).make_deep_env(400)
+        env = _pendulum("pendulum_continuous").make_deep_env(400)
         if kind == "sac":
             model = SAC("MlpPolicy", env, **SAC_KW)
         else:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ctrl_bench import compose
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.run import RunSpec, TabularAgent, run_session
 from ctrl_bench.run.provenance import machine
@@ -35,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def spec(engine: str, episodes: int) -> RunSpec:
     return RunSpec(
-        scenario=Pendulum(reward="prize"),
+        scenario=Pendulum.from_config(compose(["env=pendulum"], validate=False)),
         agent=TabularAgent(
             "pctql",
             alpha=0.8,

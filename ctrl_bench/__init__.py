@@ -7,7 +7,11 @@ with a ``tutor`` (a callable from one observation to an action) and ``omega``::
     model = CTSAC("MlpPolicy", env, tutor=my_controller, omega=0.1, seed=0)
     model.learn(20_000)
 
-(imported on first use: ``import ctrl_bench`` alone loads no torch).
+(imported on first use: ``import ctrl_bench`` alone loads no torch). A run's config from the
+overrides the command line takes, and its typed objects::
+
+    cfg = ctrl_bench.compose(["env=lunar", "algo=ctdqn", "omega=0.05"])
+    spec = ctrl_bench.build_spec(cfg)
 """
 
 __version__ = "0.1.0"
@@ -19,6 +23,8 @@ _ALGORITHMS = {  # name -> module of the tutored off-policy classes
     "CTTD3": "ctrl_bench.agents.tutored",
     "TutoredExploration": "ctrl_bench.agents.tutored",
     "EpisodeRecorder": "ctrl_bench.agents.ctdqn",
+    "compose": "ctrl_bench.cli",  # a run's config from Hydra overrides, validated
+    "build_spec": "ctrl_bench.config",  # its typed run objects
 }
 __all__ = sorted(_ALGORITHMS)
 

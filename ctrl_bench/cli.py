@@ -133,6 +133,31 @@ def _compose(overrides: list[str], hydra_node: bool = False):
         raise UsageError(msg) from None
 
 
+def compose(overrides: list[str] | tuple[str, ...] = (), validate: bool = True) -> dict:
+    """The config a ``ctrl-bench run`` with these overrides would run, composed by Hydra,
+    resolved, as a plain dict (``ctrl_bench.compose``): what the tests and users build runs
+    from (:func:`ctrl_bench.config.build_spec`).
+
+    :param overrides: Hydra overrides, as on the command line (``["env=lunar", "omega=0.1"]``)
+    :param validate: check every key (:func:`ctrl_bench.config.validate`)
+    :raises UsageError: the overrides do not compose or resolve
+    :raises ctrl_bench.config.ConfigError: a value is not allowed (``validate``)
+    """
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    composed = _compose(list(overrides))
+    try:
+        cfg = OmegaConf.to_container(composed, resolve=True)
+    except OmegaConfBaseException as e:
+        raise UsageError(_unresolved(e, composed)) from None
+    if validate:
+        from ctrl_bench.config import validate as check
+
+        check(cfg)
+    return cfg
+
+
 def _override_key(override: str) -> str:
     return override.split("=", 1)[0].lstrip("+~")
 
@@ -221,10 +246,8 @@ def _sweep_dirname_keys(jobs: list[list[str]], exclude: list[str]) -> list[str] 
 def validate_overrides(args: list[str]) -> tuple[int, list[str]]:
     """Compose and validate every job a ``run`` command would launch; returns the job count
     and the Hydra overrides to add (the folder-name rule of a sweep)."""
-    from omegaconf import OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
 
-    from ctrl_bench.config import ConfigError, validate
+    from ctrl_bench.config import ConfigError
 
     overrides, multirun = _split_args(args)
     first = _job_overrides(overrides)[0]
@@ -243,13 +266,8 @@ def validate_overrides(args: list[str]) -> tuple[int, list[str]]:
             extra.append(f"hydra.job.config.override_dirname.exclude_keys=[{','.join(keep)}]")
     for job in jobs:
         _check_appended(job)
-        composed = _compose(job)
         try:
-            cfg = OmegaConf.to_container(composed, resolve=True)
-        except OmegaConfBaseException as e:
-            raise UsageError(_unresolved(e, composed)) from None
-        try:
-            validate(cfg)
+            compose(job)
         except ConfigError as e:
             raise UsageError(str(e)) from None
     out = Path(str(_compose(jobs[0]).out))  # the run folder, or a sweep's root

@@ -74,10 +74,8 @@ def _tutor(cfg: dict, sc, algo: Algorithm):
                 "tutor._target_=package.module.factory",
             )
         return None
-    check = getattr(sc, "check_tutor", None)
     tutor = sc.make_tutor(spec)
-    if check is not None:
-        check(tutor, cfg)
+    sc.check_tutor(tutor, cfg)
     if algo.family == "deep" or (algo.family == "policy" and not sc.tabular and sc.deep):
         _check_tutor_action(sc, tutor, cfg)
     return spec
@@ -118,7 +116,7 @@ def runs_on(algo: Algorithm, sc) -> bool:
     """Whether a scenario runs an algorithm: a deep one on its deep env of the action space
     it needs, a policy on either view, a tabular one on its tabular view (mpQL where the
     scenario has the reward bounds of its design)."""
-    continuous = bool(getattr(sc, "continuous", False))  # the deep env's actions are a Box
+    continuous = bool(sc.continuous)  # the deep env's actions are a Box
     if algo.family == "deep":
         wanted = {"discrete": False, "box": True}.get(algo.actions, continuous)
         return sc.deep and wanted == continuous
@@ -142,7 +140,7 @@ def _validated(cfg: dict):
     env = cfg["env"].get("name", "?")
     sc = scenario(cfg)
     if not runs_on(algo, sc):
-        hint = "" if sc.tabular else getattr(sc, "tabular_hint", "")
+        hint = "" if sc.tabular else sc.tabular_hint
         raise ConfigError("algo", algo.name, f"env={env} runs {_agents(sc)}{hint}")
     real(cfg, "omega", 0.0, 1.0)
     integer(cfg, "sessions", 1)

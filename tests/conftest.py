@@ -28,3 +28,15 @@ def run_cli(*args, check=False):
 @pytest.fixture
 def cli():
     return run_cli
+
+
+def pendulum_scenario(**env):
+    """The pendulum scenario as its yaml states it, with ``env`` keys changed
+    (``continuous=True``: conf/env/pendulum_continuous.yaml)."""
+    from ctrl_bench import compose
+    from ctrl_bench.scenarios.pendulum import Pendulum
+
+    name = "pendulum_continuous" if env.pop("continuous", False) else "pendulum"
+    shown = {k: str(v).lower() if isinstance(v, bool) else v for k, v in env.items()}
+    overrides = [f"env={name}", *(f"env.{k}={v}" for k, v in shown.items())]
+    return Pendulum.from_config(compose(overrides, validate=False))

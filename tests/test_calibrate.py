@@ -1,12 +1,14 @@
 """The pendulum's structural variants (env.x0_random, env.prize_norm, env.discretisation) and
 `ctrl-bench calibrate`: its points, its loss, resume and the ranking table."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from conftest import pendulum_scenario
 
 from ctrl_bench import calibrate, cli
 from ctrl_bench.checks import ConfigError
@@ -16,7 +18,7 @@ from ctrl_bench.scenarios import pendulum as pend
 
 
 def test_interval_discretisation_maps_to_the_left_end_of_the_cell():
-    sc = pend.Pendulum(discretisation="interval")
+    sc = pendulum_scenario(discretisation="interval")
     p = sc.params(pend.PolePlacementTutor([5.83, 1.83]))
     th, thd = pend.theta_grid(), pend.theta_dot_grid()
     rng = np.random.default_rng(0)
@@ -44,10 +46,9 @@ def test_prize_on_the_angle_alone():
 
 
 def _cfg(**env):
-    cfg = cli._compose(["experiment=table5_1", "row=ql", "episodes=30", "sessions=1"])
-    from omegaconf import OmegaConf
-
-    cfg = OmegaConf.to_container(cfg, resolve=True)
+    cfg = cli.compose(
+        ["experiment=table5_1", "row=ql", "episodes=30", "sessions=1"], validate=False
+    )
     cfg["env"].update(env)
     return cfg
 
@@ -81,7 +82,7 @@ def test_variant_keys_are_validated():
     with pytest.raises(ConfigError, match="env.x0_random"):
         build_spec(_cfg(x0_random="yes"))
     with pytest.raises(ValueError, match="discretisation"):
-        pend.Pendulum(discretisation="floor")
+        dataclasses.replace(pendulum_scenario(), discretisation="floor")
 
 
 GRID = {

@@ -161,15 +161,12 @@ def test_thesis_cnn_shapes():
 
 
 def _tiny_car_spec(**over):
-    from omegaconf import OmegaConf
-
-    from ctrl_bench.cli import _compose
-    from ctrl_bench.config import build_spec
+    from ctrl_bench import build_spec, compose
 
     args = ["env=carracing", "algo=ctdqn", "omega=0.3", "sessions=1", "episodes=5", "steps=25",
             "env.eval_tracks=2", "env.eval_steps=20", "algo.snapshot_episode=3",
             "algo.batch_size=8", "checkpoint_every=2", "out=unused"]  # fmt: skip
-    cfg = OmegaConf.to_container(_compose(args + list(over.get("extra", []))), resolve=True)
+    cfg = compose(args + list(over.get("extra", [])), validate=False)
     return build_spec(cfg)
 
 

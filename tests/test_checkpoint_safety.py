@@ -102,9 +102,7 @@ def _real_state(tmp_path) -> dict:
     trusted way (it is our own file)."""
     from dataclasses import replace
 
-    from omegaconf import OmegaConf
-
-    from ctrl_bench.cli import _compose
+    from ctrl_bench import compose
     from ctrl_bench.config import build_spec
     from ctrl_bench.run import session_seeds
     from ctrl_bench.run.engines.sb3 import run_deep_session
@@ -112,7 +110,7 @@ def _real_state(tmp_path) -> dict:
     args = ["env=pendulum", "algo=ctdqn", "omega=0.5", "sessions=1", "episodes=5", "steps=40",
             "algo.net_arch=[16]", "algo.buffer_size=500", "algo.batch_size=16",
             "algo.snapshot_episode=1", "checkpoint_every=2", "out=unused"]  # fmt: skip
-    spec = build_spec(OmegaConf.to_container(_compose(args), resolve=True))
+    spec = build_spec(compose(args, validate=False))
     spec = replace(spec, checkpoint_dir=str(tmp_path / "made"))
     done = []
 

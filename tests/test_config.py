@@ -4,16 +4,13 @@ import itertools
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
 from ctrl_bench import cli
 from ctrl_bench.config import build_spec, validate
 
 
 def _compose(overrides):
-    with initialize_config_dir(version_base=None, config_dir=str(cli.CONF_DIR)):
-        return OmegaConf.to_container(compose("config", overrides=overrides), resolve=True)
+    return cli.compose(overrides, validate=False)
 
 
 GROUPS = {g: cli.group_options(g) for g in cli.GROUPS}
@@ -255,3 +252,20 @@ def test_bad_input_through_the_console_has_no_traceback(cli, tmp_path):
     proc = cli("run", "omega=7", f"out={tmp_path}/x")
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and "omega=7" in proc.stderr
+
+
+def test_compose_is_public_and_validates():
+    import ctrl_bench
+    from ctrl_bench.checks import ConfigError
+
+    cfg = ctrl_bench.compose(["env=lunar", "algo=ctdqn", "omega=0.05"])
+    assert cfg["algo"]["name"] == "ctdqn" and cfg["omega"] == 0.05 and cfg["steps"] == 1000
+    assert ctrl_bench.build_spec(cfg).agent.omega == 0.05
+    with pytest.raises(ConfigError, match="omega"):
+        ctrl_bench.compose(["omega=2"])
+    assert ctrl_bench.compose(["omega=2"], validate=False)["omega"] == 2
+
+
+def test_herding_tutor_takes_the_envs_step_and_speed_cap_by_interpolation():
+    cfg = cli.compose(["env=herding", "algo=ctql", "env.dt=0.1", "env.v_h_max=10"])
+    assert (cfg["tutor"]["dt"], cfg["tutor"]["v_h_max"]) == (0.1, 10)

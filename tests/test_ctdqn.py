@@ -3,6 +3,7 @@ tutor, determinism."""
 
 import numpy as np
 import pytest
+from conftest import pendulum_scenario
 from gymnasium.utils.env_checker import check_env
 
 from ctrl_bench.agents.ctdqn import CTDQN, EpisodeRecorder
@@ -22,7 +23,7 @@ SMALL = dict(
 
 
 def _deep_pendulum(steps=100):
-    return pendulum.Pendulum(reward="gym").make_deep_env(steps)
+    return pendulum_scenario(reward="gym").make_deep_env(steps)
 
 
 def _tutor_steps(omega, steps, seed=0):

@@ -112,13 +112,9 @@ def _episode(env, actions) -> list:
 
 @pytest.mark.parametrize("env", ["lunar", "pendulum"])
 def test_a_fresh_env_replays_the_episode_begun_at_its_recorded_state(env):
-    from omegaconf import OmegaConf
+    from ctrl_bench import build_spec, compose
 
-    from ctrl_bench.cli import _compose
-    from ctrl_bench.config import build_spec
-
-    cfg = _compose([f"env={env}", "algo=ctdqn", f"steps={STEPS[env]}", "out=unused"])
-    spec = build_spec(OmegaConf.to_container(cfg, resolve=True))
+    spec = build_spec(compose([f"env={env}", "algo=ctdqn", f"steps={STEPS[env]}", "out=unused"]))
 
     def make():
         return spec.scenario.make_deep_env(spec.steps)

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import pendulum_scenario
 
 from ctrl_bench.design import (
     DesignError,
@@ -12,10 +13,9 @@ from ctrl_bench.design import (
     correction,
     minimal_performance_design,
 )
-from ctrl_bench.scenarios.pendulum import Pendulum
 
 # Section 4.3.1: reward (3.9), d_bar = 0.6, gamma = 0.99, k_s = 500, k_p = 1000, sigma = 1000
-BOUNDS = Pendulum(reward="gym").reward_bounds(0.6)
+BOUNDS = pendulum_scenario(reward="gym").reward_bounds(0.6)
 THESIS = dict(BOUNDS, gamma=0.99, k_s=500, k_p=1000, sigma=1000.0)
 
 
@@ -24,7 +24,7 @@ def test_bounds_of_reward_3_9():
     assert BOUNDS["U_in"] == 0.0
     assert BOUNDS["L_in"] == pytest.approx(-(math.pi**2 + 6.4 + 0.004))
     with pytest.raises(DesignError, match="reward"):
-        Pendulum(reward="prize").reward_bounds(0.6)
+        pendulum_scenario(reward="prize").reward_bounds(0.6)
 
 
 def test_thesis_design_satisfies_every_hypothesis():

@@ -567,10 +567,8 @@ def test_sessions_are_submitted_as_workers_free_up(monkeypatch):
             return fut
 
     monkeypatch.setattr(pool, "ProcessPoolExecutor", Counting)
-    cfg = cli_mod._compose(["algo=ql", "sessions=12", "episodes=2", "steps=20", "jobs=2", "out=x"])
-    from omegaconf import OmegaConf
-
-    spec = config.build_spec(OmegaConf.to_container(cfg, resolve=True))
+    cfg = cli_mod.compose(["algo=ql", "sessions=12", "episodes=2", "steps=20", "jobs=2", "out=x"])
+    spec = config.build_spec(cfg)
     todo = dict(enumerate(session_seeds(0, 12)))
     progress = pool.Progress(12, 2, "t", quiet=True)
     job = SimpleNamespace(spec=spec, todo=todo, prints={}, run_dir="unused")

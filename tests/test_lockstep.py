@@ -5,7 +5,6 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from omegaconf import OmegaConf
 
 from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
 from ctrl_bench.run.engines import lockstep as L
@@ -16,12 +15,10 @@ TINY = ["sessions=3", "episodes=3", "steps=60", "algo.net_arch=[16]", "algo.buff
 
 
 def _spec(*overrides, env="pendulum"):
-    from ctrl_bench.cli import _compose
-    from ctrl_bench.config import build_spec
+    from ctrl_bench import build_spec, compose
 
     first = ["env=pendulum", "env.reward=gym"] if env == "pendulum" else [f"env={env}"]
-    cfg = _compose([*first, "algo=ctdqn", *TINY, *overrides])
-    return build_spec(OmegaConf.to_container(cfg, resolve=True))
+    return build_spec(compose([*first, "algo=ctdqn", *TINY, *overrides], validate=False))
 
 
 def _train(spec, indices=None):

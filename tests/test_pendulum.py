@@ -5,6 +5,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import pendulum_scenario
 
 from ctrl_bench.scenarios import pendulum as pend
 
@@ -29,7 +30,7 @@ def test_grids_sizes_and_values():
 
 
 def test_state_index_is_nearest_grid_point():
-    sc = pend.Pendulum()
+    sc = pendulum_scenario()
     p = sc.params(pend.PolePlacementTutor([5.83, 1.83]))
     th, thd = pend.theta_grid(), pend.theta_dot_grid()
     rng = np.random.default_rng(0)

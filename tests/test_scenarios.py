@@ -239,12 +239,10 @@ def test_the_tutor_alone_on_cartpole_balances_it(tmp_path):
 
 
 def _specs():
-    from omegaconf import OmegaConf
-
-    from ctrl_bench.cli import _compose
+    from ctrl_bench import compose
 
     def spec(*overrides):
-        cfg = OmegaConf.to_container(_compose(list(overrides)), resolve=True)
+        cfg = compose(overrides, validate=False)
         return config.build_spec(cfg)
 
     return spec

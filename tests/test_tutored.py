@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import pendulum_scenario
 from stable_baselines3 import SAC
 
 from ctrl_bench import CTQRDQN, CTSAC, CTTD3, EpisodeRecorder, cli
@@ -28,11 +29,11 @@ def _make(name, omega, tutor=None, seed=0, steps=100):
     """(model, env) of a tutored class on the deep pendulum: continuous torque for SAC and TD3,
     the 25 torques for QR-DQN."""
     if name == "qrdqn":
-        env = pendulum.Pendulum(reward="gym").make_deep_env(steps)
+        env = pendulum_scenario(reward="gym").make_deep_env(steps)
         tutor = tutor or pendulum.PolePlacementTutor(K)
         kw = copy.deepcopy(QUANTILE)
         return CTQRDQN("MlpPolicy", env, tutor=tutor, omega=omega, seed=seed, **kw), env
-    env = pendulum.Pendulum(reward="gym", continuous=True).make_deep_env(steps)
+    env = pendulum_scenario(reward="gym", continuous=True).make_deep_env(steps)
     tutor = tutor or pendulum.SaturatedFeedbackTutor(K)
     cls = CTSAC if name == "sac" else CTTD3
     kw = copy.deepcopy(ACTOR_CRITIC)  # SAC adds to its policy_kwargs in place
@@ -98,7 +99,7 @@ def test_omega_zero_is_the_untutored_algorithm(name):
     model, _ = _make(name, 0.0, seed=3)
     model.learn(400)
     kw = copy.deepcopy(QUANTILE if name == "qrdqn" else ACTOR_CRITIC)
-    other = pendulum.Pendulum(reward="gym", continuous=name != "qrdqn").make_deep_env(100)
+    other = pendulum_scenario(reward="gym", continuous=name != "qrdqn").make_deep_env(100)
     ref = stock("MlpPolicy", other, seed=3, **kw).learn(400)
     for p, q in zip(model.policy.parameters(), ref.policy.parameters(), strict=True):
         assert np.array_equal(p.detach().numpy(), q.detach().numpy())
@@ -124,7 +125,7 @@ def test_the_saturated_pendulum_tutor_stabilises_its_model_inside_the_torque_lim
         assert u.shape == (1,) and -2.0 <= u[0] <= 2.0
         assert np.isclose(u[0], np.clip(-(K[0] * th + K[1] * thd), -2, 2), atol=1e-5)
     # the linearised model is the env's step near the upright
-    env = pendulum.Pendulum(reward="gym", continuous=True).make_deep_env(5)
+    env = pendulum_scenario(reward="gym", continuous=True).make_deep_env(5)
     env.reset(seed=0)
     env.unwrapped.state = np.array([0.01, -0.02])
     env.step(np.array([0.3], np.float32))

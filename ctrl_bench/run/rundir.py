@@ -65,6 +65,11 @@ LEGACY_TARGETS = {
 }  # fmt: skip
 
 
+# a scenario's tutor arguments that configs now pass by interpolation (``${env.dt}``), by
+# env.name: older configs left them out and the scenario passed the env's own values
+ENV_ARGUMENTS = {"herding": ("dt", "v_h_max")}
+
+
 def key_defaults(config: dict) -> dict:
     """The dotted keys a config of an older layout may lack, with the values that reproduce
     it: :data:`NEW_KEY_DEFAULTS`, the targets its ``env.name`` stood for, and the declaration
@@ -79,6 +84,8 @@ def key_defaults(config: dict) -> dict:
         out["algo._target_"] = builtin_target(algo["name"])
     if isinstance(name, str):
         out.update(SCENARIO_KEY_DEFAULTS.get(name, {}))
+    if isinstance(name, str) and name in ENV_ARGUMENTS and isinstance(config.get("tutor"), dict):
+        out.update({f"tutor.{k}": env.get(k) for k in ENV_ARGUMENTS[name] if k in env})
     if isinstance(name, str) and name in LEGACY_TARGETS and "_target_" not in env:
         scenario, tutor = LEGACY_TARGETS[name]
         out["env._target_"] = scenario
@@ -229,6 +236,9 @@ def fingerprint(config: dict, session: int, seed) -> str:
         named = {"env._target_": legacy[0], "tutor._target_": legacy[1]}
         cfg = without(cfg, [k for k, v in named.items() if dotted(cfg, k) == v])
     cfg = _without_builtin_algo_target(cfg)
+    if isinstance(name, str) and name in ENV_ARGUMENTS:  # the env's own values, as before
+        passed = [f"tutor.{k}" for k in ENV_ARGUMENTS[name]]
+        cfg = without(cfg, [k for k in passed if dotted(cfg, k) == dotted(cfg, "env." + k[6:])])
     what = {
         "config": _canonical(cfg),
         "session": int(session),

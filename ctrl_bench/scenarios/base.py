@@ -47,6 +47,10 @@ class Scenario:
     # whose sessions leave only its own records (:meth:`records`), e.g. a Monte Carlo study
     episodic: ClassVar[bool] = True
     extra_episode_columns: ClassVar[tuple[str, ...]] = ()  # raw columns after records.N_OUT
+    # what the refusal of a tabular agent adds: how to get a tabular view of this problem
+    tabular_hint: ClassVar[str] = ""
+    # the deep env's actions are a Box (SAC, TD3); a scenario with both kinds makes it a field
+    continuous = False
 
     @property
     def tabular(self) -> bool:
@@ -72,6 +76,10 @@ class Scenario:
     def make_tutor(self, tutor: TutorSpec):
         """The tutor, built in the session's process."""
         return tutor.build()
+
+    def check_tutor(self, tutor, cfg: dict) -> None:
+        """Refuse a built tutor this scenario cannot use (checked once, before any work; the
+        deep env's action space is checked for every scenario by the config layer)."""
 
     # --- tabular agents -----------------------------------------------------------------------
 

@@ -366,20 +366,6 @@ class Herding(Scenario):
     def make_env(self, steps: int):
         return gym.wrappers.TimeLimit(HerdingEnv(**self.env), max_episode_steps=steps)
 
-    def make_tutor(self, tutor: TutorSpec):
-        """The tutor, given the env's time step and herder speed cap where it takes them."""
-        import inspect
-
-        from ctrl_bench.checks import import_object
-
-        try:
-            params = inspect.signature(import_object(tutor.target)).parameters
-        except (ImportError, TypeError, ValueError):
-            return tutor.build()
-        context = {k: self.env[k] for k in ("dt", "v_h_max") if k in params}
-        context = {k: v for k, v in context.items() if k not in tutor.kwargs}
-        return tutor.build(**context)
-
     def run_tabular(self, spec, session, seed, progress=None) -> dict:
         """Tabular agents on the herding env (Sections 3.4, 5.4.1), through gymnasium."""
         agent_seed, env_seed = seed.spawn(2)

@@ -410,17 +410,18 @@ class Pendulum(Scenario):
         TD3) instead of an index into the 25 torques; no tabular view then
     """
 
-    reward: str = "prize"
-    prize: float = 5.0
-    prize_radius: float = 0.05
-    goal_radius: float = 0.6
-    goal_window: int = 100
-    x0: tuple[float, float] = (math.pi, 0.0)
-    x_max: float = math.hypot(math.pi, MAX_SPEED)
-    x0_random: bool = False
-    prize_norm: str = "state"
-    discretisation: str = "nearest"
-    continuous: bool = False
+    # no defaults here: conf/env/pendulum.yaml states each one (ctrl_bench.compose builds it)
+    reward: str
+    prize: float
+    prize_radius: float
+    goal_radius: float
+    goal_window: int
+    x0: tuple[float, float]
+    x_max: float
+    x0_random: bool
+    prize_norm: str
+    discretisation: str
+    continuous: bool = False  # the yaml of the continuous variant sets it
 
     mpql = True
 
