@@ -22,7 +22,7 @@ from ctrl_bench.checks import (  # noqa: F401 - ConfigError re-exported: the con
     real,
 )
 from ctrl_bench.design import Design, DesignError, minimal_performance_design
-from ctrl_bench.run.specs import ENGINES, DeepAgent, RunSpec, TabularAgent
+from ctrl_bench.run.specs import ENGINES, CustomAgent, DeepAgent, RunSpec, TabularAgent
 from ctrl_bench.tutors import TutorSpec
 
 
@@ -52,6 +52,10 @@ def algorithm(cfg: dict) -> Algorithm:
         raise ConfigError("algo._target_", target, "the import path of an algorithm's declaration")
     found = declaration(target)
     name = get(cfg, "algo.name")
+    if found.family == "agent":  # a user's agent: its rows are named by algo.name
+        if not isinstance(name, str) or not name or name in {a.name for a in builtins()}:
+            raise ConfigError("algo.name", name, "a name of your own agent's (not a built-in's)")
+        return found
     if name != found.name:
         raise ConfigError("algo.name", name, f"{found.name}, the name {target} declares")
     return found
@@ -122,6 +126,8 @@ def runs_on(algo: Algorithm, sc) -> bool:
         return sc.deep and wanted == continuous
     if algo.family == "policy":
         return sc.tabular or sc.deep
+    if algo.family == "agent":
+        return sc.tabular and sc.user_agents
     return sc.tabular and (not algo.mpql or sc.mpql)
 
 
@@ -159,6 +165,10 @@ def _validated(cfg: dict):
         raise ConfigError("out", out, "a directory path")
     if algo.family == "deep":
         _validate_deep(cfg, algo)
+    elif algo.family == "agent":
+        if not isinstance(cfg["algo"].get("kwargs") or {}, dict):
+            raise ConfigError("algo.kwargs", cfg["algo"]["kwargs"], "a mapping of the factory's "
+                              "keyword arguments")  # fmt: skip
     else:
         _validate_tabular(cfg, sc, algo)
     if cfg["engine"] not in algo.engines:
@@ -384,6 +394,10 @@ def build_spec(cfg: dict) -> RunSpec:
     algo = cfg["algo"]
     settings = {k: cfg[k] for k in RUNNER_KEYS}
     settings["algorithm"] = algo["_target_"]
+    if declared.family == "agent":
+        kwargs = tuple(sorted((algo.get("kwargs") or {}).items()))
+        agent = CustomAgent(name=algo["name"], factory=declared.factory, kwargs=kwargs)
+        return RunSpec(scenario=sc, agent=agent, tutor=tutor, **settings)
     if declared.family == "deep":
         user = declared.model is None  # a user's class: its own defaults
         typed = lambda key, kind: None if user else kind(algo[key])  # noqa: E731

@@ -70,6 +70,8 @@ def test_the_command_line_knows_hydra_and_argparse_and_no_engine():
 def test_every_algo_config_names_its_declaration(path):
     node = yaml.safe_load(path.read_text())
     node = node.get("algo", node)  # mpql.yaml is a _global_ package
+    if node["_target_"] == "???":  # agent.yaml: the user's factory, named on the command line
+        pytest.skip("the user's own")
     declared = declaration(node["_target_"])
     assert isinstance(declared, Algorithm)
     assert declared.name == node["name"] == path.stem

@@ -35,6 +35,7 @@ def test_groups_are_populated():
         "td3",
         "cttd3",
         "sb3",
+        "agent",
     }
     assert {"table5_1", "table5_2", "demo", "mpql"} <= set(GROUPS["experiment"])
 
@@ -48,7 +49,7 @@ THESIS_ENVS = ["carracing", "herding", "lunar", "pendulum", "lunar_continuous",
 COMBOS = [
     (env, algo, env)  # each env with its own tutor
     for env, algo in itertools.product(THESIS_ENVS, GROUPS["algo"])
-    if (env == "pendulum" and algo not in CONTINUOUS | {"sb3"})  # sb3: test_user_algorithms
+    if (env == "pendulum" and algo not in CONTINUOUS | {"sb3", "agent"})  # test_user_algorithms
     or (env in ("lunar", "carracing") and algo in DEEP | POLICIES)  # no tabular view
     or (env.endswith("_continuous") and algo in CONTINUOUS | POLICIES)
     or (env == "herding" and algo in HERDING)

@@ -7,8 +7,9 @@ A config names an algorithm by ``algo._target_``, the import path of its declara
 
 - its family: ``tabular`` (a scenario's tabular session loop, a switching rule of
   :mod:`ctrl_bench.agents.tabular`), ``policy`` (no learning: the tutor alone, random actions;
-  on a scenario's tabular view or its deep env) or ``deep`` (an off-policy stable-baselines3
-  class, tutored through :class:`ctrl_bench.agents.tutored.TutoredExploration`);
+  on a scenario's tabular view or its deep env), ``deep`` (an off-policy stable-baselines3
+  class, tutored through :class:`ctrl_bench.agents.tutored.TutoredExploration`) or ``agent``
+  (a user's own tabular agent: ``algo._target_`` names its factory, :data:`AGENT_PROTOCOL`);
 - the action space it needs (``discrete``, ``box`` or ``any``), whether it needs a tutor,
   whether its rows differ by omega, the engines it runs on;
 - its label and its place in tables;
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 
 from ctrl_bench.checks import ConfigError, import_object
 
-FAMILIES = ("tabular", "policy", "deep")
+FAMILIES = ("tabular", "policy", "deep", "agent")
 ACTIONS = ("discrete", "box", "any")
 
 
@@ -49,6 +50,7 @@ class Algorithm:
     :param lockstep: the fast deep engine trains it (``engine=fast``)
     :param mpql: it needs the reward bounds (4.4) of mpQL's design (Chapter 4)
     :param trainer: what run.json names as its trainer on the stable-baselines3 engine
+    :param factory: a user's tabular agent's factory, ``module.name`` (family ``agent``)
     """
 
     name: str
@@ -65,6 +67,7 @@ class Algorithm:
     lockstep: bool = False
     mpql: bool = False
     trainer: str | None = None
+    factory: str | None = None
 
     def __post_init__(self):
         if self.family not in FAMILIES:
@@ -74,6 +77,8 @@ class Algorithm:
 
     def label_of(self, config: dict) -> str:
         """The label of a run of this algorithm (a user's class: its class name)."""
+        if self.family == "agent" and isinstance(config.get("algo"), dict):
+            return str(config["algo"].get("name", self.label))
         if self.model is None and isinstance(config.get("algo"), dict):
             cls = str(config["algo"].get("class", "")).replace(":", ".").rsplit(".", 1)[-1]
             tutored = float(config.get("omega", 0) or 0) > 0
@@ -91,8 +96,27 @@ def declaration(target: str) -> Algorithm:
         found = import_object(target)
     except Exception as e:  # noqa: BLE001 - a user's module may fail any way on import
         raise ConfigError("algo._target_", target, f"cannot import it ({e})") from None
-    if not isinstance(found, Algorithm):
-        raise ConfigError(
-            "algo._target_", target, "an algorithm's declaration (ctrl_bench.agents.base.Algorithm)"
-        )
-    return found
+    if isinstance(found, Algorithm):
+        return found
+    if callable(found):  # a user's tabular agent: its factory
+        name = getattr(found, "__name__", target.rpartition(".")[2])
+        return Algorithm(name, name, 4.5, "agent", factory=target)
+    raise ConfigError(
+        "algo._target_",
+        target,
+        "an algorithm's declaration (ctrl_bench.agents.base.Algorithm) or a tabular agent's "
+        "factory (docs/extending.md)",
+    )
+
+
+AGENT_PROTOCOL = """\
+A user's tabular agent, made in each session's process as
+``factory(n_states, n_actions, rng, **algo.kwargs)`` (``rng``: the session's numpy Generator):
+
+- ``act(state, greedy, tutor) -> int``: the action in state ``state`` (an int); ``greedy``:
+  the evaluation rollout (no exploration); ``tutor``: a callable giving the tutor's action on
+  the current observation, or None when the run has no tutor;
+- ``learn(state, action, reward, next_state, terminated)``: after each training step;
+- optional: ``last_source`` ("greedy", "random" or "tutor", who chose the last action, for
+  the records) and ``end_episode()`` (at each training episode's end).
+"""

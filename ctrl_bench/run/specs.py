@@ -108,12 +108,26 @@ class DeepAgent:
 
 
 @dataclass(frozen=True)
+class CustomAgent:
+    """A user's tabular agent (:data:`ctrl_bench.agents.base.AGENT_PROTOCOL`).
+
+    :param name: its ``algo.name``
+    :param factory: what makes it, ``module.name``
+    :param kwargs: the factory's keyword arguments (``algo.kwargs``), as (name, value) pairs
+    """
+
+    name: str
+    factory: str
+    kwargs: tuple = ()
+
+
+@dataclass(frozen=True)
 class RunSpec:
     """One run: a scenario (:class:`ctrl_bench.scenarios.base.Scenario`), an agent, a tutor
     and the runner's settings."""
 
     scenario: object
-    agent: TabularAgent | DeepAgent
+    agent: TabularAgent | DeepAgent | CustomAgent
     tutor: TutorSpec | None
     sessions: int
     episodes: int

@@ -51,6 +51,8 @@ class Scenario:
     tabular_hint: ClassVar[str] = ""
     # the deep env's actions are a Box (SAC, TD3); a scenario with both kinds makes it a field
     continuous = False
+    # a user's own tabular agents run here (:meth:`run_agent`)
+    user_agents: ClassVar[bool] = False
 
     @property
     def tabular(self) -> bool:
@@ -85,6 +87,11 @@ class Scenario:
 
     def run_tabular(self, spec, session: int, seed: np.random.SeedSequence, progress=None):
         """Train one session of a tabular agent; its raw arrays (:func:`raw`)."""
+        raise NotImplementedError
+
+    def run_agent(self, spec, session: int, seed: np.random.SeedSequence, progress=None):
+        """Train one session of a user's tabular agent
+        (:data:`ctrl_bench.agents.base.AGENT_PROTOCOL`); its raw arrays (:func:`raw`)."""
         raise NotImplementedError
 
     # --- deep agents (and the tutor or random policy where there is no tabular view) ---------

@@ -13,6 +13,7 @@ J_greedy, the greedy rollout's return, is recorded.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -231,6 +232,68 @@ class GymScenario(Scenario):
         row[records.GOAL] = float(self.goal_return is not None and ret >= self.goal_return)
         return not (finite and math.isfinite(ret))
 
+    # --- a user's tabular agent -----------------------------------------------------------
+
+    @property
+    def user_agents(self) -> bool:
+        return self.tabular
+
+    def run_agent(self, spec, session, seed, progress=None) -> dict:
+        """A user's tabular agent on the env (:data:`ctrl_bench.agents.base.AGENT_PROTOCOL`),
+        seeded as :meth:`run_tabular` seeds Q-learning: the same env draws for the same seed."""
+        from ctrl_bench.checks import import_object
+
+        agent_seed, env_seed = seed.spawn(2)
+        rng = np.random.default_rng(agent_seed)
+        env = self.make_env(spec.steps)
+        env.reset(seed=int(env_seed.generate_state(1)[0]))
+        tutor = self.make_tutor(spec.tutor) if spec.tutor else None
+        make = import_object(spec.agent.factory)
+        agent = make(
+            self.n_obs or self.grid.n_states, self.n_actions, rng, **dict(spec.agent.kwargs)
+        )
+        out = records.empty(spec.episodes)
+        for e in range(spec.episodes):
+            bad = self._agent_episode(env, agent, tutor, out[e], None, spec.steps, learn=True)
+            check_finite(0 if bad else -1, session, e, out)
+            if progress is not None:
+                progress(session, 1)
+        ev = records.empty(1)
+        traj = np.full((spec.steps + 1, 3), np.nan)
+        self._agent_episode(env, agent, tutor, ev[0], traj, spec.steps, learn=False)
+        return raw(session, out, traj, self._control(traj, float(ev[0, records.RETURN])))
+
+    def _agent_episode(self, env, agent, tutor, row, traj, steps, learn: bool) -> bool:
+        """One episode of a user's agent into ``row``; True when its return is not finite."""
+        obs, _ = env.reset()
+        s = self.state(obs)
+        if traj is not None:
+            self._note(traj, 0, obs)
+        ret, k = 0.0, 0
+        row[records.SOURCES : records.N_OUT] = 0.0
+        ask = None
+        for k in range(1, steps + 1):
+            if tutor is not None:
+                ask = functools.partial(tutor, obs)  # the tutor's action here, if asked
+            a = int(agent.act(s, not learn, ask))
+            src = AGENT_SOURCES.get(getattr(agent, "last_source", "greedy"), tab.SRC_GREEDY)
+            obs, r, terminated, truncated, _ = env.step(a)
+            s2 = self.state(obs)
+            if learn:
+                agent.learn(s, a, float(r), s2, bool(terminated))
+            ret += float(r)
+            row[records.SOURCES + (src if learn else tab.SRC_EXPLOIT)] += 1.0
+            if traj is not None:
+                self._note(traj, k, obs)
+            s = s2
+            if terminated or truncated:
+                break
+        if learn and hasattr(agent, "end_episode"):
+            agent.end_episode()
+        row[records.RETURN], row[records.LENGTH] = ret, k
+        row[records.GOAL] = float(self.goal_return is not None and ret >= self.goal_return)
+        return not math.isfinite(ret)
+
     # --- deep agents ----------------------------------------------------------------------
 
     def make_deep_env(self, steps: int) -> GoalReturn:
@@ -267,6 +330,10 @@ class GymScenario(Scenario):
         if self.error is None or self.settle_radius is None or errors.size == 0:
             return {"k_s": None, "e_s": None, "J_greedy": ret}
         return metrics.control_metrics(errors, self.settle_radius, ret)
+
+
+# a user's agent's ``last_source``: who chose its action, as the records count it
+AGENT_SOURCES = {"greedy": tab.SRC_GREEDY, "random": tab.SRC_RANDOM, "tutor": tab.SRC_TUTOR}
 
 
 def _grid(value, dims: int | None) -> Grid | None:

@@ -31,6 +31,8 @@ def run_session(
         from ctrl_bench.run.engines.sb3 import run_deep_session
 
         return run_deep_session(spec, session, seed, progress, fingerprint)
+    if family == "agent":
+        return spec.scenario.run_agent(spec, session, seed, progress)
     if spec.scenario.tabular:
         return spec.scenario.run_tabular(spec, session, seed, progress)
     from ctrl_bench.run.engines.policy import run_policy_session
