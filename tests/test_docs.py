@@ -145,12 +145,3 @@ def test_mkdocs_nav_pages_exist():
 def test_readme_is_short():
     lines = README.read_text(encoding="utf-8").count("\n")
     assert lines <= MAX_README_LINES, f"README.md has {lines} lines (at most {MAX_README_LINES})"
-
-
-def test_the_python_api_example_is_the_same_in_readme_and_docs():
-    """tests/test_tutored.py runs the README's copy; the docs page must show the same code."""
-    pattern = re.compile(r"<!-- python-api-example -->\s*```python\n(.*?)```", re.S)
-    readme = pattern.search(README.read_text(encoding="utf-8"))
-    docs = pattern.search((DOCS / "extending.md").read_text(encoding="utf-8"))
-    assert readme and docs
-    assert readme.group(1) == docs.group(1)

@@ -191,12 +191,12 @@ def test_a_model_loads_without_an_env(tmp_path):
     assert loaded.omega == 0.5
 
 
-def test_the_readme_python_example_runs():
-    """The README's example of the Python API (a user's own env and tutor), as printed."""
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    block = re.search(r"<!-- python-api-example -->\s*```python\n(.*?)```", readme, re.S)
-    assert block, "README: no python-api-example block"
+def test_the_docs_python_example_runs():
+    """The docs' example of the Python API (a user's own env and tutor), as printed."""
+    page = (Path(__file__).resolve().parents[1] / "docs" / "extending.md").read_text()
+    block = re.search(r"<!-- python-api-example -->\s*```python\n(.*?)```", page, re.S)
+    assert block, "docs/extending.md: no python-api-example block"
     scope: dict = {}
-    exec(compile(block.group(1), "README.md", "exec"), scope)  # noqa: S102 - our own README
+    exec(compile(block.group(1), "extending.md", "exec"), scope)  # noqa: S102 - our own docs
     share = scope["share"]
     assert 0.0 < share < 0.5  # omega = 0.2 of the steps after the warm-up
