@@ -26,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
+from ctrl_bench.agents.catalog import of_config
 from ctrl_bench.checks import ConfigError, choice, integer, real
 from ctrl_bench.scenarios.base import Scenario
 
@@ -607,7 +608,8 @@ class Epidemic(Scenario):
         )
 
     def check_agent(self, cfg: dict) -> None:
-        if cfg["algo"]["name"] != "tutor":
+        declared = of_config(cfg)  # the tutor alone: a policy that needs a tutor
+        if declared is None or not (declared.family == "policy" and declared.tutored):
             raise ConfigError(
                 "algo", cfg["algo"]["name"], "env=epidemic runs algo=tutor: its controls are "
                 "tutors (tutor=epidemic_regional, epidemic_national, epidemic_lockdown, "

@@ -29,6 +29,7 @@ from numba import njit
 
 from ctrl_bench import design, metrics
 from ctrl_bench.agents import tabular as tab
+from ctrl_bench.agents.catalog import of_config
 from ctrl_bench.checks import ConfigError, choice, get, integer, is_matrix, is_real, real
 from ctrl_bench.run.records import GOAL, LENGTH, N_OUT, RETURN, SOURCES
 from ctrl_bench.scenarios import ReplayableReset
@@ -465,8 +466,12 @@ class Pendulum(Scenario):
             K = get(cfg, "tutor.K")
             if not is_matrix(K, 1, 2):
                 raise ConfigError("tutor.K", K, "a list of 2 finite numbers")
-        if cfg["algo"]["name"] == "mpql" and cfg["env"]["reward"] != "gym":
-            raise ConfigError("env.reward", cfg["env"]["reward"], "algo=mpql needs gym, eq. (3.9)")
+        declared = of_config(cfg)
+        if declared is not None and declared.mpql and cfg["env"]["reward"] != "gym":
+            algo = cfg["algo"]["name"]
+            raise ConfigError(
+                "env.reward", cfg["env"]["reward"], f"algo={algo} needs gym, eq. (3.9)"
+            )
         continuous = cfg["env"].get("continuous", False)
         if not isinstance(continuous, bool):
             raise ConfigError("env.continuous", continuous, "true or false")
@@ -477,7 +482,8 @@ class Pendulum(Scenario):
     def check_agent(self, cfg: dict) -> None:
         """A random start is the tabular engines' (the deep env's episodes and its greedy
         rollout share one reset)."""
-        if self.x0_random and "net_arch" in cfg["algo"]:
+        declared = of_config(cfg)
+        if self.x0_random and declared is not None and declared.family == "deep":
             raise ConfigError(
                 "env.x0_random", True, "false for deep agents (a tabular agents' variant)"
             )
@@ -485,7 +491,9 @@ class Pendulum(Scenario):
     def check_tutor(self, tutor, cfg: dict) -> None:
         """The tabular engines compile the tutor's rule: it must be a gain K of 2 entries."""
         K = getattr(tutor, "K", None)
-        if cfg["algo"]["name"] in ("ctql", "pctql", "tutor") and np.shape(K) != (2,):
+        declared = of_config(cfg)
+        compiled = declared is not None and declared.family in ("tabular", "policy")
+        if compiled and declared.tutored and self.tabular and np.shape(K) != (2,):
             raise ConfigError(
                 "tutor._target_",
                 cfg["tutor"]["_target_"],
