@@ -11,7 +11,6 @@ The column names come from :mod:`ctrl_bench.run.records`, the module that writes
 from __future__ import annotations
 
 import gzip
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,7 @@ import yaml
 
 from ctrl_bench.agents.catalog import of_config
 from ctrl_bench.run.records import CONTROL_COLUMNS, EPISODE_COLUMNS, GREEDY_COLUMNS, TRACK_COLUMNS
-from ctrl_bench.run.rundir import IGNORED_FOR_RESUME, MISSING, differences, dotted
+from ctrl_bench.run.rundir import IGNORED_FOR_RESUME, MISSING, differences, dotted, is_number
 
 
 class TableError(ValueError):
@@ -178,15 +177,6 @@ def _is_int(v) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
-def _is_number(v) -> bool:
-    if not isinstance(v, int | float) or isinstance(v, bool):
-        return False
-    try:
-        return math.isfinite(v)
-    except OverflowError:  # an int beyond any float
-        return False
-
-
 def _get(config: dict, key: str, default=_MISSING):
     return dotted(config, key, default)
 
@@ -241,10 +231,10 @@ def load_config(cfg_path: Path) -> dict:
     omega = config.get("omega")
     declared = of_config(config)
     by_omega = declared is not None and declared.omega_rows
-    if (omega is not None or by_omega) and not _is_number(omega):
+    if (omega is not None or by_omega) and not is_number(omega):
         raise TableError(f"{cfg_path}: omega is {_short(omega)}, not a number")
     x_max = config["env"].get("x_max")
-    if x_max is not None and not (_is_number(x_max) and x_max > 0):
+    if x_max is not None and not (is_number(x_max) and x_max > 0):
         raise TableError(f"{cfg_path}: env.x_max is {_short(x_max)}, not a positive number")
     return config
 
@@ -252,7 +242,7 @@ def load_config(cfg_path: Path) -> dict:
 def config_value(run: Run, dotted: str, whole: bool = False):
     """A number the tables or figures read from a run's config (its path named if unusable)."""
     v = _get(run.config, dotted)
-    ok = _is_number(v) and (not whole or float(v).is_integer())
+    ok = is_number(v) and (not whole or float(v).is_integer())
     if not ok:
         what = "missing" if v is _MISSING else f"{_short(v)}, not a {'whole ' * whole}number"
         raise TableError(f"{run.path / 'config.yaml'}: {dotted} is {what}")

@@ -40,3 +40,18 @@ def pendulum_scenario(**env):
     shown = {k: str(v).lower() if isinstance(v, bool) else v for k, v in env.items()}
     overrides = [f"env={name}", *(f"env.{k}={v}" for k, v in shown.items())]
     return Pendulum.from_config(compose(overrides, validate=False))
+
+
+def imports_of(path: Path) -> set[str]:
+    """Every module a file imports, at its top or inside a function (and each imported name
+    as ``module.name``)."""
+    import ast
+
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+            names |= {f"{node.module}.{a.name}" for a in node.names}
+    return names

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import imports_of
 
 from ctrl_bench.agents.base import Algorithm, declaration
 from ctrl_bench.agents.catalog import builtins
@@ -41,25 +42,14 @@ def test_no_algorithm_is_named_outside_its_declaration(path):
     assert not named, f"{path.relative_to(ROOT)} names {sorted(named)}"
 
 
-def _imports(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text())
-    out = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            out |= {node.module, *(f"{node.module}.{a.name}" for a in node.names)}
-    return out
-
-
 def test_the_launcher_and_the_command_line_do_not_import_each_other():
-    launcher = set().union(*(_imports(p) for p in (ROOT / "hydra_plugins").rglob("*.py")))
+    launcher = set().union(*(imports_of(p) for p in (ROOT / "hydra_plugins").rglob("*.py")))
     assert not [m for m in launcher if m.startswith("ctrl_bench.cli")], launcher
-    assert not [m for m in _imports(PACKAGE / "cli.py") if m.startswith("hydra_plugins")]
+    assert not [m for m in imports_of(PACKAGE / "cli.py") if m.startswith("hydra_plugins")]
 
 
 def test_the_command_line_knows_hydra_and_argparse_and_no_engine():
-    imported = _imports(PACKAGE / "cli.py")
+    imported = imports_of(PACKAGE / "cli.py")
     engines = [m for m in imported if m.startswith(("ctrl_bench.run.engines", "torch", "stable"))]
     assert not engines, engines
 

@@ -15,16 +15,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from ctrl_bench.run.rundir import RUN_FILES
+
 PINS = Path(__file__).resolve().parent / "pins"
-FILES = (
-    "episodes.csv",
-    "control.csv",
-    "greedy.csv",
-    "tracks.csv",
-    "first_episode.csv",
-    "samples.csv",
-    "daily.csv",
-)
+FILES = tuple(f for f in RUN_FILES if f.endswith(".csv"))  # every records file a run writes
 DEEP = ["sessions=1", "episodes=2", "jobs=1", "algo.buffer_size=500", "algo.batch_size=8"]
 RUNS = {
     "pendulum_ql": ["algo=ql", "sessions=2", "episodes=25", "seed=1"],

@@ -2,7 +2,6 @@
 policies on every scenario, envs that pass gymnasium's checker as the agents see them, and a core
 that names no scenario."""
 
-import ast
 import json
 import math
 import os
@@ -14,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import imports_of
 from gymnasium.utils.env_checker import check_env
 
 import ctrl_bench
@@ -276,26 +276,13 @@ def test_every_env_passes_gymnasiums_checker_as_the_agents_see_it(name, env):
     env.close()
 
 
-def _imports(path: Path) -> set[str]:
-    """Every module a file imports, at its top or inside a function."""
-    tree = ast.parse(path.read_text())
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            names.add(node.module)
-            names |= {f"{node.module}.{a.name}" for a in node.names}
-    return names
-
-
 CORE = ["config", "cli", "run.orchestrate", "run.store", "run.engines.sb3", "run.pool"]
 
 
 @pytest.mark.parametrize("module", CORE)
 def test_the_core_imports_no_scenario(module):
     path = PACKAGE / f"{module.replace('.', '/')}.py"
-    imported = _imports(path)
+    imported = imports_of(path)
     assert not [m for m in imported if m.startswith("ctrl_bench.scenarios")], imported
     src = path.read_text()
     for name in ("pendulum", "lunar", "herding", "carracing"):
@@ -316,7 +303,7 @@ def _module_graph() -> dict[str, set[str]]:
     graph = {}
     for name, path in modules.items():
         deps = set()
-        for imp in _imports(path):
+        for imp in imports_of(path):
             while imp and imp not in modules:
                 imp = imp.rpartition(".")[0]
             if imp and imp != name:

@@ -283,7 +283,8 @@ def flat(config: dict, prefix: str = "") -> dict:
     return out
 
 
-def _number(v) -> bool:
+def is_number(v) -> bool:
+    """A finite number (not a bool)."""
     if not isinstance(v, int | float) or isinstance(v, bool):
         return False
     try:
@@ -296,7 +297,7 @@ def same(a, b) -> bool:
     """One setting: equal values of one type, or equal numbers (1 and 1.0); NaN equals NaN."""
     if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return True
-    return type(a) is type(b) and a == b or _number(a) and _number(b) and a == b
+    return type(a) is type(b) and a == b or is_number(a) and is_number(b) and a == b
 
 
 def strictly_same(a, b) -> bool:
