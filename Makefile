@@ -29,9 +29,9 @@ bench: install
 	$(BIN)/python bench/bench_carracing.py
 	$(BIN)/python bench/bench_epidemic.py
 
-# The fast engine and CT-DQN's overhead of this checkout against commit REV, side by side.
+# The fast engines and CT-DQN's overhead of this checkout against commit REV, side by side.
 bench-compare: install
-	$(BIN)/python bench/compare_revisions.py $(REV)
+	$(BIN)/python bench/compare_revisions.py $(REV) --lockstep
 
 # Full-scale Tables 5.1-5.4 (S=10, E=10000, N=400, every row) into results/tabular/, and the
 # Chapter 4 mpQL study (S=10, E=1000, N=1500) into results/mpql/: train, pack, build.
