@@ -162,14 +162,12 @@ def _override_key(override: str) -> str:
     return override.split("=", 1)[0].lstrip("+~")
 
 
-def _flat_keys(node, prefix: str = "") -> list[str]:
-    out = []
-    for k, v in node.items():
-        full = f"{prefix}{k}"
-        out.append(full)
-        if isinstance(v, dict):
-            out += _flat_keys(v, f"{full}.")
-    return out
+def _flat_keys(node) -> list[str]:
+    """Every dotted key of a config, its nodes' too (``env``, ``env.dqn``, ``env.dqn.gamma``)."""
+    from ctrl_bench.run.rundir import flat
+
+    keys = {".".join(k.split(".")[: i + 1]) for k in flat(node) for i in range(k.count(".") + 1)}
+    return sorted(keys)
 
 
 def _no_such_key(key: str, overrides: list[str]) -> str:
