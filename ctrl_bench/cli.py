@@ -403,15 +403,15 @@ def cmd_table(ns: argparse.Namespace) -> int:
 
     if ns.output is not None and ns.output.is_dir():
         fail(f"--output {ns.output}: is a folder; name a file")
-    try:
-        if ns.table == "study":
-            text = tables.render_study(
-                ns.runs, fmt=ns.format, baseline=ns.baseline, stats_shown=ns.stats
-            )
-        else:
-            text = tables.render(
-                ns.table, ns.runs, fmt=ns.format, paper=ns.paper, stats_shown=ns.stats
-            )
+    try:  # every study takes every option and reads the ones that apply to it
+        text = tables.render(
+            ns.table,
+            ns.runs,
+            fmt=ns.format,
+            paper=ns.paper,
+            stats_shown=ns.stats,
+            baseline=ns.baseline,
+        )
     except tables.TableError as e:
         fail(str(e))
     return _emit(text, ns.output)
@@ -524,7 +524,8 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] == "run":
         return cmd_run(argv[1:])
 
-    from ctrl_bench import __version__, plots, tables
+    from ctrl_bench import __version__
+    from ctrl_bench.studies import registry
 
     ap = argparse.ArgumentParser(
         prog="ctrl-bench",
@@ -534,12 +535,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--version", action="version", version=f"ctrl-bench {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     sub.add_parser("run", help="train: ctrl-bench run [-m] KEY=VALUE ... (Hydra overrides)")
-    t = sub.add_parser("table", help="build a thesis table from run directories")
-    t.add_argument(
+    t = sub.add_parser(
         "table",
-        choices=tables.CHOICES,
-        help=tables.CHOICES_HELP,
+        help="build a study's table (a thesis table, ...) from run directories",
+        epilog=registry.describe_studies(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    t.add_argument("table", choices=registry.study_keys(), help="the study (listed below)")
     t.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     t.add_argument("--format", choices=["md", "tex", "csv"], default="md")
     t.add_argument("--paper", action="store_true", help="add the thesis's printed values")
@@ -552,10 +554,13 @@ def main(argv: list[str] | None = None) -> int:
         "P(better), Kaplan-Meier medians and power (full, the default); the CSV has them all",
     )
     t.add_argument("--output", "-o", type=Path, help="write to this file instead of stdout")
-    p = sub.add_parser("plot", help="draw a thesis figure from run directories")
-    p.add_argument(
-        "figure", choices=sorted([*plots.FIGURES, *plots.EPIDEMIC_FIGURES]), help="figure number"
+    p = sub.add_parser(
+        "plot",
+        help="draw a study's figure from run directories",
+        epilog=registry.describe_figures(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    p.add_argument("figure", choices=registry.figure_keys(), help="the figure (listed below)")
     p.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
     p.add_argument("--output", "-o", type=Path, help="PNG file (default: fig<N>.png in --runs)")
     p.add_argument(
@@ -569,7 +574,10 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
     g.add_argument("--block", type=int, default=25, help="episodes per mean return (25)")
     r = sub.add_parser(
-        "report", help="one self-contained HTML page: every table, figure and run under --runs"
+        "report",
+        help="one self-contained HTML page: every table, figure and run under --runs",
+        epilog=registry.describe_studies(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     r.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     r.add_argument("--output", "-o", type=Path, help="HTML file (default: report.html in --runs)")

@@ -1,12 +1,14 @@
 """One self-contained HTML page of a study: every table and figure its runs support, and each
 row's provenance and config.
 
-:func:`build` reads the run directories under a folder and returns the page: the thesis tables
-(:data:`ctrl_bench.tables.TABLES`) the runs support, with the thesis's values beside; the mpQL
-and herding claims and Table 6.2 where their runs are there; a study table per env for the runs
-no thesis table reads; each table's tidy data (its CSV, every column) under it; the matching
-learning-curve figures, embedded as PNG; and per row (algo, omega) where each run came from
-(``run.json``) and its ``config.yaml``. Nothing outside the page is referenced, and nothing in it
+:func:`build` reads the run directories under a folder and returns the page: a section per
+declared study (:mod:`ctrl_bench.studies.registry`) whose runs are there, in the registry's
+order (the thesis tables with the thesis's values beside, the claims of the mpQL and herding
+studies, Table 6.2), then a study table per env for the runs no other study reads; each
+table's tidy data (its CSV, every column) under it; the study's figures drawn from those
+runs, embedded as PNG; and per row where each run came from (``run.json``) and its
+``config.yaml``. Every table is rendered from its structured form
+(:mod:`ctrl_bench.studies.table`). Nothing outside the page is referenced, and nothing in it
 changes from one build to the next unless the runs do (no clock time, no paths but the ones
 given and the runs' own). :func:`write` writes it atomically.
 """
@@ -14,17 +16,14 @@ given and the runs' own). :func:`write` writes it atomically.
 from __future__ import annotations
 
 import base64
-import csv
 import html
-import io
 import json
 import re
 import shlex
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ctrl_bench import __version__, plots, tables
+from ctrl_bench import __version__, plots
 from ctrl_bench.io import atomic_write
 from ctrl_bench.results import (
     Run,
@@ -37,25 +36,12 @@ from ctrl_bench.results import (
     row_order,
 )
 from ctrl_bench.run.rundir import MISSING, differences, strictly_same
+from ctrl_bench.studies import registry
+from ctrl_bench.studies import table as structured
+from ctrl_bench.studies.base import Found, Options, Study
+from ctrl_bench.studies.table import StudyTable
 
-# the figures that go with a table (drawn once, under the first table that has them)
-FIGURES = {
-    "5.1": ("5.6", "5.7"),
-    "5.3": ("5.6", "5.7"),
-    "5.5": ("5.8",),
-    "5.7": ("5.10",),
-    "5.9": ("5.12",),
-    "mpql": ("4.1", "4.2"),
-    "herding": ("5.2", "5.3", "5.4", "5.5"),
-    "6.2": ("6.3", "6.4"),
-}
-CLAIMS = {
-    "mpql": "Section 4.3.1: the claims of minimal-performance Q-learning (mpQL)",
-    "herding": "Section 5.4.1: the claims of the herding study",
-    "6.2": "Table 6.2: the epidemic's scenarios over the Monte Carlo samples",
-}
-HERDING_ALGOS = ("tutor", "ql", "ctql")  # the runs tables.render_herding reads
-CSV_FLOAT = "%.6g"  # as tables.render writes the tidy CSV
+OPTIONS = Options(paper=True, stats="full")  # every table with the thesis's values beside
 STYLE = """
 body { font: 14px/1.45 system-ui, -apple-system, "Segoe UI", sans-serif; color: #222;
        max-width: 1300px; margin: 1.5em auto; padding: 0 1.5em; }
@@ -94,12 +80,12 @@ nav ul { columns: 2; }
 
 @dataclass
 class Section:
-    """One table of the page: its Markdown and tidy CSV, its figures, or why it is missing."""
+    """One table of the page: its structured tables and tidy data, its figures, or why it is
+    missing."""
 
     key: str  # the data-table name: "5.1", "mpql", "study:CartPole-v1"
     title: str
-    markdown: str = ""
-    csv: str = ""
+    table: StudyTable | None = None
     figures: list[tuple[str, bytes]] = field(default_factory=list)  # (caption, PNG)
     notes: list[str] = field(default_factory=list)  # figures not drawn, and why
     error: str | None = None  # the table could not be built: why
@@ -121,14 +107,6 @@ def load_study(root: Path) -> tuple[list[Run], list[SampleRun]]:
     return runs, samples
 
 
-def _applies(spec: tables.TableSpec, run: Run) -> bool:
-    """Whether a thesis table reads ``run`` (the filter of :func:`tables.collect`)."""
-    env = run.config["env"]
-    if env.get("name") != spec.env or (spec.reward and env.get("reward") != spec.reward):
-        return False
-    return row_key(run.config)[0] in spec.algos
-
-
 def _env_of(run: Run) -> tuple[str, str | None]:
     env = run.config["env"]
     return env["name"], env.get("id")
@@ -137,105 +115,64 @@ def _env_of(run: Run) -> tuple[str, str | None]:
 # --- the sections --------------------------------------------------------------------------
 
 
-def _figure(name: str, root: Path, tmp: Path) -> tuple[str, bytes]:
-    path = plots.render(name, root, tmp / f"fig{name.replace('.', '_')}.png")
-    data = path.read_bytes()
-    path.unlink()
-    return f"Figure {name}", data
-
-
-def _add_figures(section: Section, root: Path, tmp: Path, drawn: set[str]) -> None:
-    for name in FIGURES.get(section.key, ()):
-        if name in drawn:
+def _add_figures(
+    section: Section, study: Study, found: Found, drawn: set[str] | None = None
+) -> None:
+    """Draw the study's figures from the runs in ``found`` (each once on the page where
+    ``drawn`` is given; a figure that needs no runs is not of them: left out)."""
+    for fig in study.figures:
+        if fig.reads == "nothing" or (drawn is not None and fig.key in drawn):
             continue
-        drawn.add(name)
+        if drawn is not None:
+            drawn.add(fig.key)
         try:
-            section.figures.append(_figure(name, root, tmp))
+            section.figures.append((fig.caption or f"Figure {fig.key}", plots.png(fig, found)))
         except TableError as e:
-            section.notes.append(f"Figure {name} not drawn: {e}")
+            section.notes.append(f"Figure {fig.key} not drawn: {e}")
 
 
-def _table_section(key: str, title: str, root: Path, tmp: Path, drawn: set[str]) -> Section:
+def _section(study: Study, found: Found, runs: list, key: str, title: str) -> Section:
     section = Section(key, title)
     try:
-        section.markdown = tables.render(key, root, fmt="md", paper=True, stats_shown="full")
-        section.csv = tables.render(key, root, fmt="csv", paper=True, stats_shown="full")
-    except TableError as e:
+        section.table = study.build(found, OPTIONS, runs)
+    except TableError as e:  # its errors name the runs where they are
         section.error = str(e)
-        return section
-    _add_figures(section, root, tmp, drawn)
-    return section
-
-
-def study_figure(runs: list[Run], rows: list[str], title: str) -> bytes:
-    """Return per episode of each row (labels ``rows``, in that order): per session a trailing
-    moving average over max(1, E // 20) episodes, then mean ± std across sessions; PNG bytes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7, 4))
-    ax = fig.subplots()
-    plots.study_axes(runs, rows, title, ax)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120, metadata={"Software": None})
-    return buf.getvalue()
-
-
-def _study_section(root: Path, runs: list[Run], tmp: Path) -> Section:
-    name, env_id = _env_of(runs[0])
-    label = env_id if env_id is not None else name
-    section = Section(f"study:{label}", f"Study: {label}")
-    try:
-        tidy = tables.build_study(root, runs=runs)  # its errors name the runs where they are
-    except TableError as e:
-        section.error = str(e)
-        return section
-    md = tables.render_study(root, fmt="md", runs=runs)
-    title, _, section.markdown = md.partition("\n\n")
-    section.title = title.strip()
-    section.csv = tables.render_study(root, fmt="csv", runs=runs)
-    rows = list(dict.fromkeys(tidy["row"]))
-    section.figures.append((f"Return per episode, {label}", study_figure(runs, rows, label)))
     return section
 
 
 def sections(root: Path, runs: list[Run], samples: list[SampleRun]) -> list[Section]:
-    """The tables the runs support, in the page's order: thesis Tables 5.1-5.10, the mpQL and
-    herding claims, Table 6.2, then one study table per env of the runs none of those read."""
+    """The tables the runs support, in the registry's order (thesis Tables 5.1-5.10, the mpQL
+    and herding claims, Table 6.2), then, per study that takes the runs none of those read (the
+    study table of any env), one section per env of those runs."""
     root = Path(root)
+    found = Found(root, runs, samples)
     out, read, drawn = [], set(), set()
-    with tempfile.TemporaryDirectory(prefix="ctrl-bench-report-") as tmp:
-        tmp = Path(tmp)
-        for key, spec in tables.TABLES.items():
-            mine = [r for r in runs if _applies(spec, r)]
-            if mine:
-                read.update(r.path for r in mine)
-                out.append(_table_section(key, f"Table {key}: {spec.title}", root, tmp, drawn))
-        claims = {
-            "mpql": [r for r in runs if r.config["algo"]["name"] == "mpql"],
-            "herding": [
-                r
-                for r in runs
-                if r.config["env"].get("name") == "herding"
-                and r.config["algo"]["name"] in HERDING_ALGOS
-            ],
-        }
-        for key, mine in claims.items():
-            if mine:
-                read.update(r.path for r in mine)
-                out.append(_table_section(key, CLAIMS[key], root, tmp, drawn))
-        if any(s.config["env"].get("name") == "epidemic" for s in samples):
-            out.append(_table_section("6.2", CLAIMS["6.2"], root, tmp, drawn))
-        envs: dict = {}
-        for run in runs:
-            if run.path not in read:
-                envs.setdefault(_env_of(run), []).append(run)
+    studies = registry.studies()
+    for study in studies:
+        if study.leftover:
+            continue
+        mine = study.select(found)
+        if not mine:
+            continue
+        read.update(r.path for r in mine)
+        section = _section(study, found, mine, study.key, study.title)
+        if section.error is None:
+            _add_figures(section, study, found, drawn)
+        out.append(section)
+    envs: dict = {}
+    for run in runs:
+        if run.path not in read:
+            envs.setdefault(_env_of(run), []).append(run)
+    for study in (s for s in studies if s.leftover):
         for env in sorted(envs, key=lambda e: (e[0], e[1] or "")):
-            out.append(_study_section(root, envs[env], tmp))
+            label = env[1] if env[1] is not None else env[0]
+            group = Found(root, envs[env], [])
+            key, title = f"{study.key}:{label}", f"{study.title}: {label}"
+            section = _section(study, group, envs[env], key, title)
+            if section.error is None:
+                section.title = section.table.title or section.title
+                _add_figures(section, study, group)  # each env's own figures
+            out.append(section)
     return out
 
 
@@ -244,74 +181,6 @@ def sections(root: Path, runs: list[Run], samples: list[SampleRun]) -> list[Sect
 
 def _esc(text) -> str:
     return html.escape(str(text), quote=True)
-
-
-def _inline(text: str) -> str:
-    """A Markdown cell or line: escaped, ``**x**`` bold."""
-    return re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", _esc(text))
-
-
-def _md_row(line: str) -> list[str]:
-    return [c.strip() for c in line.strip().strip("|").split("|")]
-
-
-def _cells(row: list[str], tag: str, thesis: list[bool]) -> str:
-    out = []
-    for j, c in enumerate(row):
-        mark = ' class="thesis"' if j < len(thesis) and thesis[j] else ""
-        out.append(f"<{tag}{mark}>{_inline(c)}</{tag}>")
-    return "".join(out)
-
-
-def markdown_to_html(text: str) -> str:
-    """The Markdown tables writes: pipe tables (header, ``|---|`` line, rows) become
-    ``<table class="md">``, every other line a ``<p class="caption">``; text is escaped and
-    ``**x**`` becomes ``<b>x</b>``. Columns whose header ends in "(thesis)" get
-    ``class="thesis"``."""
-    out: list[str] = []
-    lines = text.splitlines()
-    i = 0
-    while i < len(lines):
-        line = lines[i].strip()
-        if not line:
-            i += 1
-            continue
-        if not line.startswith("|"):
-            out.append(f'<p class="caption">{_inline(line)}</p>')
-            i += 1
-            continue
-        block = []
-        while i < len(lines) and lines[i].strip().startswith("|"):
-            block.append(_md_row(lines[i]))
-            i += 1
-        header, body = block[0], block[1:]
-        if body and all(re.fullmatch(r":?-+:?", c) for c in body[0]):
-            body = body[1:]
-        thesis = [h.endswith("(thesis)") for h in header]
-
-        head = _cells(header, "th", thesis)
-        rows = "\n".join(f"<tr>{_cells(r, 'td', thesis)}</tr>" for r in body)
-        out.append(
-            f'<div class="scroll"><table class="md">\n<thead><tr>{head}</tr></thead>\n'
-            f"<tbody>\n{rows}\n</tbody></table></div>"
-        )
-    return "\n".join(out)
-
-
-def csv_to_html(text: str, name: str) -> str:
-    """A CSV as ``<table class="tidy" data-table=name>``: its first line the header, every
-    cell exactly as the CSV has it (escaped)."""
-    records = list(csv.reader(io.StringIO(text)))
-    if not records:
-        return f'<table class="tidy" data-table="{_esc(name)}"></table>'
-    head = "".join(f"<th>{_esc(c)}</th>" for c in records[0])
-    body = "\n".join(
-        "<tr>" + "".join(f"<td>{_esc(c)}</td>" for c in r) + "</tr>" for r in records[1:]
-    )
-    return (
-        f'<table class="tidy" data-table="{_esc(name)}">\n<thead><tr>{head}</tr></thead>\n'
-        f"<tbody>\n{body}\n</tbody></table>"
-    )
 
 
 def _anchor(key: str) -> str:
@@ -335,13 +204,13 @@ def _section_html(s: Section) -> str:
     if s.error is not None:
         parts.append(f'<p class="note">Not built: {_esc(s.error)}</p>')
         return "\n".join([*parts, "</section>"])
-    parts.append(markdown_to_html(s.markdown))
-    n_lines = max(0, len(list(csv.reader(io.StringIO(s.csv)))) - 1)
+    parts += [structured.html(t, wrap="scroll") for t in s.table.tables]
+    tidy = s.table.tidy
     parts += [
         "<details>",
-        f"<summary>Tidy data: {n_lines} lines, every column (as <code>ctrl-bench table "
+        f"<summary>Tidy data: {len(tidy.rows)} lines, every column (as <code>ctrl-bench table "
         f"--format csv</code> writes it)</summary>",
-        f'<div class="scroll">{csv_to_html(s.csv, s.key)}</div>',
+        f'<div class="scroll">{structured.html(tidy, "tidy", {"data-table": s.key})}</div>',
         "</details>",
     ]
     if s.figures:
@@ -451,12 +320,12 @@ def _group_key(config: dict) -> tuple[str, str]:
 
 
 def _row_of(config: dict) -> tuple[tuple, str]:
-    """A run's row: (sort key, label); the epidemic's rows are its scenarios (tutors)."""
-    if config["env"].get("name") == "epidemic":
-        tutor = str((config.get("tutor") or {}).get("name"))
-        order = list(tables.EPIDEMIC_ROWS)
-        rank = order.index(tutor) if tutor in order else len(order)
-        return (rank, 0.0, tutor), tables.EPIDEMIC_ROWS.get(tutor, tutor)
+    """A run's row: (sort key, label); (algo, omega) unless a study declares its rows (the
+    epidemic's are its scenarios)."""
+    for study in registry.studies():
+        declared = study.rows(config) if study.rows is not None else None
+        if declared is not None:
+            return declared
     key = row_key(config)
     return (*row_order(key), key[0]), row_label(key)
 

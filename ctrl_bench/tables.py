@@ -1,15 +1,19 @@
-"""Tables 5.1-5.10 from run directories: one row per algorithm and omega, Welch vs the baseline;
-the claims of Section 4.3.1 (mpQL) and 5.4.1 (herding); and :func:`render_study`, the same kind
-of table for a study of any env.
+"""The shared machinery of the tables: metrics per session and per row, Welch's test and the
+interval estimates against a baseline row, the cells and captions of the thesis's tables, and
+the thesis tables as studies (:func:`thesis_study`); :func:`render` and :func:`build` give any
+declared study's table by its key (:mod:`ctrl_bench.studies.registry`).
 
 Everything is computed from the results files of each run (``config.yaml``, ``episodes.csv``
 or ``episodes.csv.gz``, ``control.csv``), so a table can always be rebuilt without training.
-Reading and checking them is :mod:`ctrl_bench.results`'s work.
+Reading and checking them is :mod:`ctrl_bench.results`'s work. Which runs a table reads, its
+rows and its baseline are its study's declaration (``ctrl_bench/scenarios/*_studies.py``):
+nothing here names a scenario or an algorithm.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from importlib import resources
 from pathlib import Path
 
@@ -22,134 +26,44 @@ from ctrl_bench.results import (
     TableError,
     algo_label,
     check_one_config,
-    config_value,
-    find_runs,
-    greedy_errors,
     row_key,
     row_label,
     row_order,
 )
+from ctrl_bench.studies import registry
+from ctrl_bench.studies.base import Figure, Found, Options, Select, Study
+from ctrl_bench.studies.table import Cell, StudyTable, Table
 
 ALPHA = 0.05  # significance level of the bold marks
 LOWER_IS_BETTER = ("E_t", "k_s", "e_s", "e_s_over_xmax")  # P(better) reads these downwards
 # times to an event that may never come: censored at the budget (E episodes, N steps)
 CENSORED_AT = {"E_t": "episodes", "k_s": "steps"}
 STATS = ("welch", "full")  # how much a Markdown table shows; the CSV always holds everything
+CSV_FLOAT = "%.6g"  # the tidy CSV's numbers
+
+# the columns of a table, (column, header, decimals): the learning and control metrics of the
+# tabular and of the deep agents
+LEARNING = (("E_t", "E_t", 0), ("J_avg", "J_avg", 0), ("J_avg_t", "J_avg,t", 0))
+CONTROL = (("k_s", "k_s", 0), ("e_s_over_xmax", "e_s/x_max (%)", 1), ("J_greedy", "J^pi_g", 0))
+LEARNING_DEEP = (("E_t", "E_t", 0), ("J_avg", "J_avg", 1), ("J_avg_t", "J_avg,t", 1))
+CONTROL_DEEP = (("k_s", "k_s", 0), ("e_s", "e_s", 2), ("J_greedy", "J^pi_g", 1))
+POOLED = ("J_greedy_tracks",)  # metrics whose cells hold several values per session
 
 
 @dataclass(frozen=True)
 class TableSpec:
+    """A table of the thesis: one row per algorithm and omega, Welch's test against a baseline.
+
+    :param title: its title (after "Table N:")
+    :param columns: its metrics, each (column of the tidy data, header, decimals)
+    :param select: the runs it reads
+    :param baseline: the algo of the row the others are tested against
+    """
+
     title: str
-    kind: str  # a key of METRICS
-    env: str
-    reward: str | None  # the pendulum's reward variant; None where the env has one reward
-    algos: tuple[str, ...]
-    baseline: str = "ql"
-
-
-TABLES = {
-    "5.1": TableSpec(
-        "Learning metrics, inverted pendulum, reward (3.8)",
-        "learning",
-        "pendulum",
-        "prize",
-        ("ql", "ctql", "pctql", "tutor", "random"),
-    ),
-    "5.2": TableSpec(
-        "Learning metrics, inverted pendulum, reward (3.9)",
-        "learning",
-        "pendulum",
-        "gym",
-        ("ql", "pctql", "tutor", "random"),
-    ),
-    "5.3": TableSpec(
-        "Control metrics, inverted pendulum, reward (3.8)",
-        "control",
-        "pendulum",
-        "prize",
-        ("ql", "ctql", "pctql", "tutor", "random"),
-    ),
-    "5.4": TableSpec(
-        "Control metrics, inverted pendulum, reward (3.9)",
-        "control",
-        "pendulum",
-        "gym",
-        ("ql", "pctql", "tutor", "random"),
-    ),
-    "5.5": TableSpec(
-        "Learning metrics, inverted pendulum, DQN and CT-DQN, reward (3.9)",
-        "learning_deep",
-        "pendulum",
-        "gym",
-        ("dqn", "ctdqn", "tutor", "random"),
-        baseline="dqn",
-    ),
-    "5.6": TableSpec(
-        "Control metrics, inverted pendulum, DQN and CT-DQN, reward (3.9)",
-        "control_deep",
-        "pendulum",
-        "gym",
-        ("dqn", "ctdqn", "tutor", "random"),
-        baseline="dqn",
-    ),
-    "5.7": TableSpec(
-        "Learning metrics, lunar lander, DQN and CT-DQN",
-        "learning_deep",
-        "lunar",
-        None,
-        ("dqn", "ctdqn", "tutor", "random"),
-        baseline="dqn",
-    ),
-    "5.8": TableSpec(
-        "Control metrics, lunar lander, DQN and CT-DQN",
-        "control_deep",
-        "lunar",
-        None,
-        ("dqn", "ctdqn", "tutor", "random"),
-        baseline="dqn",
-    ),
-    "5.9": TableSpec(
-        "Learning metrics, car racing, DQN and CT-DQN",
-        "learning_car",
-        "carracing",
-        None,
-        ("dqn", "ctdqn", "tutor", "random"),
-        baseline="dqn",
-    ),
-    "5.10": TableSpec(
-        "Control metrics, car racing, DQN and CT-DQN",
-        "control_car",
-        "carracing",
-        None,
-        ("dqn", "ctdqn", "tutor", "random"),
-        baseline="dqn",
-    ),
-}
-# what ``ctrl-bench table`` takes: a thesis table, or a study's own table (the studies'
-# registry will own this list)
-CHOICES = [*sorted(TABLES), "6.2", "mpql", "herding", "study"]
-CHOICES_HELP = (
-    "table number, or mpql (4.3.1) or herding (5.4.1): the claims of those studies; "
-    "study: learning and control metrics of every row under --runs (any env)"
-)
-
-# (column, header, decimals)
-METRICS = {
-    "learning": [("E_t", "E_t", 0), ("J_avg", "J_avg", 0), ("J_avg_t", "J_avg,t", 0)],
-    "control": [
-        ("k_s", "k_s", 0),
-        ("e_s_over_xmax", "e_s/x_max (%)", 1),
-        ("J_greedy", "J^pi_g", 0),
-    ],
-    "learning_deep": [("E_t", "E_t", 0), ("J_avg", "J_avg", 1), ("J_avg_t", "J_avg,t", 1)],
-    "control_deep": [("k_s", "k_s", 0), ("e_s", "e_s", 2), ("J_greedy", "J^pi_g", 1)],
-    # car racing has no goal condition (3.3.3): E_t, J_avg,t, k_s and e_s do not exist
-    "learning_car": [("J_avg", "J_avg", 1)],
-    # J^pi_g: each session's mean over the evaluation tracks, then across sessions; per track:
-    # every (session, track) return pooled, the spread a reader of Table 5.10 sees
-    "control_car": [("J_greedy", "J^pi_g", 1), ("J_greedy_tracks", "J^pi_g per track", 1)],
-}
-POOLED = ("J_greedy_tracks",)  # metrics whose cells hold several values per session
+    columns: tuple[tuple[str, str, int], ...]
+    select: Select
+    baseline: str
 
 
 # --- metrics per session and per row ------------------------------------------------------
@@ -176,18 +90,6 @@ def session_metrics(run: Run) -> pd.DataFrame:
             row["J_greedy_tracks"] = row["J_greedy_tracks"].to_numpy(dtype=float)
         rows.append(row)
     return pd.DataFrame(rows)
-
-
-def collect(spec: TableSpec, runs: list[Run]) -> dict:
-    """Per-row session metrics of the runs that belong to a table, keyed by row."""
-    mine = []
-    for run in runs:
-        env = run.config["env"]
-        if env.get("name") != spec.env or (spec.reward and env.get("reward") != spec.reward):
-            continue
-        if row_key(run.config)[0] in spec.algos:
-            mine.append(run)
-    return by_row(mine)
 
 
 def by_row(runs: list[Run]) -> dict:
@@ -237,28 +139,25 @@ def paper_values() -> pd.DataFrame:
         return pd.read_csv(f, dtype={"table": str})
 
 
-def build(table: str, root: Path) -> pd.DataFrame:
-    """A tidy table: one line per (row, metric) with mean, std, n, p-value and thesis values."""
-    spec = TABLES[table]
-    groups = collect(spec, find_runs(root))
+def build_spec(table: str, spec: TableSpec, runs: list[Run], root: Path) -> pd.DataFrame:
+    """A thesis table tidy: one line per (row, metric) with mean, std, n, p-value and thesis
+    values, from the ``runs`` its ``spec`` selected under ``root``."""
+    groups = by_row(runs)
     if not groups:
-        raise TableError(
-            f"{root}: no runs for Table {table} (env={spec.env}, env.reward={spec.reward}, "
-            f"algo in {', '.join(spec.algos)})"
-        )
+        raise TableError(f"{root}: no runs for Table {table} ({spec.select.describe()})")
     base = groups.get((spec.baseline, None))
     paper = paper_values()
     paper = paper[paper["table"] == table]
     lines = []
     for key, df in groups.items():
         algo, omega = key
-        for col, _header, _dec in METRICS[spec.kind]:
-            values = _values(df, col)
+        for col, _header, _dec in spec.columns:
+            values = values_of(df, col)
             mean, std, n = stats.mean_std(values)
             p = None
             compared = base is not None and key != (spec.baseline, None) and col in base
             if compared:
-                p = stats.welch_p(values, _values(base, col))
+                p = stats.welch_p(values, values_of(base, col))
             pap = paper[(paper["algorithm"] == algo_label(algo)) & (paper["metric"] == col)]
             if omega is None:
                 pap = pap[pap["omega"].isna()]
@@ -293,7 +192,7 @@ def intervals(col: str, df: pd.DataFrame, base: pd.DataFrame | None) -> dict:
     difference Welch's test detects at 80% power; for every row the interquartile mean (S >= 4)
     and, for E_t and k_s, the Kaplan-Meier median with sessions censored at the budget and the
     log-rank p against the baseline."""
-    values = _values(df, col)
+    values = values_of(df, col)
     lower = col in LOWER_IS_BETTER
     out = dict.fromkeys(INTERVAL_COLUMNS)
     out["better"] = "lower" if lower else "higher"
@@ -306,7 +205,7 @@ def intervals(col: str, df: pd.DataFrame, base: pd.DataFrame | None) -> dict:
         out["km_median"] = stats.km_median(values, censor)
     if base is None:
         return out
-    ref = _values(base, col)
+    ref = values_of(base, col)
     m, s, n = stats.mean_std(values)
     bm, bs, bn = stats.mean_std(ref)
     if m is not None and bm is not None:
@@ -372,23 +271,22 @@ def thesis_power(tidy: pd.DataFrame, base_key) -> pd.DataFrame:
     return tidy
 
 
-def _values(df: pd.DataFrame, col: str):
+def values_of(df: pd.DataFrame, col: str):
     """A metric's values in a row: one per session, or all of them for a pooled metric."""
     if col in POOLED:
         return np.concatenate(list(df[col])) if col in df and len(df) else np.array([])
     return df.get(col, [])
 
 
-def _cell(mean, std, n, sessions, dec, bold, fmt) -> str:
+def cell(mean, std, n, sessions, dec, bold=False, thesis=False) -> Cell:
+    """A mean ± std cell: ``N.A.`` without a mean, ``(n/S)`` where only n of S sessions have
+    the metric, bold where significant, marked where it is the thesis's value."""
     if mean is None or (isinstance(mean, float) and np.isnan(mean)):
-        return "N.A."
+        return Cell("N.A.", thesis=thesis)
     text = f"{mean:.{dec}f}" if std is None or pd.isna(std) else f"{mean:.{dec}f} ± {std:.{dec}f}"
     if n < sessions:
         text += f" ({n}/{sessions})"
-    if fmt == "tex":
-        text = text.replace("±", r"$\pm$")
-        return rf"\textbf{{{text}}}" if bold else text
-    return f"**{text}**" if bold else text
+    return Cell(text, bold=bool(bold), thesis=thesis)
 
 
 def _num(v, dec: int, sign: bool = False) -> str:
@@ -408,7 +306,7 @@ def _p(p) -> str:
     return "-" if p is None or pd.isna(p) else f"{p:.2g}"
 
 
-def _stats_rows(tidy: pd.DataFrame, columns, paper: bool = False):
+def stats_rows(tidy: pd.DataFrame, columns, paper: bool = False):
     """The header and lines of the intervals table: one line per (row, metric)."""
     has_iqm = bool(tidy["iqm"].notna().any())
     has_km = bool(tidy["metric"].isin(list(CENSORED_AT)).any())
@@ -450,7 +348,7 @@ def _stats_rows(tidy: pd.DataFrame, columns, paper: bool = False):
     return header, rows
 
 
-def _stats_caption(base: str, tidy: pd.DataFrame, columns, paper: bool) -> str:
+def stats_caption(base: str, tidy: pd.DataFrame, columns, paper: bool) -> str:
     heads = {col: head for col, head, _dec in columns}
     lower = [heads[c] for c in heads if c in LOWER_IS_BETTER]
     text = (
@@ -487,448 +385,123 @@ def _stats_caption(base: str, tidy: pd.DataFrame, columns, paper: bool) -> str:
     return text + "."
 
 
-def render(
-    table: str, root: Path, fmt: str = "md", paper: bool = False, stats_shown: str = "full"
-) -> str:
-    """A table as Markdown (``md``), LaTeX (``tex``) or the tidy CSV (``csv``, every column).
-    ``stats_shown``: ``welch`` (mean ± std, Welch's test as bold) or ``full`` (and a second
-    table of interval estimates, P(better), censored medians and power)."""
-    if stats_shown not in STATS:
-        raise TableError(f"stats={stats_shown!r}: choose one of {', '.join(STATS)}")
-    if table == "mpql":
-        return render_mpql(Path(root), fmt)
-    if table == "herding":
-        return render_herding(Path(root), fmt)
-    if table == "6.2":
-        return render_epidemic(Path(root), fmt, paper)
-    spec = TABLES[table]
-    tidy = build(table, Path(root))
-    if fmt == "csv":
-        return tidy.to_csv(index=False, float_format="%.6g")
-    header, rows, n_sessions = _grid(tidy, METRICS[spec.kind], fmt, paper)
-    caption = (
-        f"Table {table}: {spec.title}. Mean ± std across sessions (S = {n_sessions}); bold: "
-        f"Welch's t-test against {algo_label(spec.baseline)} gives p < {ALPHA}; (n/S): sessions "
-        "where the metric exists."
-    )
-    if any(col in POOLED for col, _h, _d in METRICS[spec.kind]):
-        caption += (
-            " Per track: the greedy returns on every evaluation track of every session pooled, "
-            "Welch's test and the intervals on those (resampling track returns, not sessions: "
-            "they speak for these snapshots, not for the method)."
-        )
-    text = _layout(header, rows, caption, fmt)
-    if stats_shown == "full":
-        header, rows = _stats_rows(tidy, METRICS[spec.kind], paper)
-        text += "\n" + _layout(
-            header,
-            rows,
-            _stats_caption(algo_label(spec.baseline), tidy, METRICS[spec.kind], paper),
-            fmt,
-        )
-    return text
-
-
-def _grid(tidy: pd.DataFrame, columns, fmt: str, paper: bool = False):
+def grid(tidy: pd.DataFrame, columns, paper: bool = False):
     """The header and cells of a tidy table's rows, one column per ``(metric, header,
     decimals)`` (and its thesis value beside it with ``paper``), and the S of the caption."""
     uneven = tidy["sessions"].nunique() > 1  # rows with different S: show each row's S
-    header = ["Algorithm", "S"] if uneven else ["Algorithm"]
+    header = [Cell("Algorithm"), Cell("S")] if uneven else [Cell("Algorithm")]
     for _col, head, _dec in columns:
-        header.append(head)
+        header.append(Cell(head))
         if paper:
-            header.append(f"{head} (thesis)")
+            header.append(Cell(f"{head} (thesis)", thesis=True))
     rows = []
     for label, g in tidy.groupby("row", sort=False):
-        cells = [label, str(int(g["sessions"].iloc[0]))] if uneven else [label]
+        cells = [Cell(label), Cell(str(int(g["sessions"].iloc[0])))] if uneven else [Cell(label)]
         for col, _head, dec in columns:
             r = g[g["metric"] == col].iloc[0]
-            cells.append(
-                _cell(r["mean"], r["std"], r["n"], r["sessions"], dec, r["significant"], fmt)
-            )
+            cells.append(cell(r["mean"], r["std"], r["n"], r["sessions"], dec, r["significant"]))
             if paper:
                 if pd.notna(r["thesis_mean"]):
                     cells.append(
-                        _cell(r["thesis_mean"], r["thesis_std"], 1, 1, dec, r["thesis_bold"], fmt)
+                        cell(r["thesis_mean"], r["thesis_std"], 1, 1, dec, r["thesis_bold"], True)
                     )
                 else:  # printed as N.A., or not in the thesis
-                    cells.append("N.A." if r["thesis_printed"] else "")
+                    cells.append(Cell("N.A." if r["thesis_printed"] else "", thesis=True))
         rows.append(cells)
     lo, hi = int(tidy["sessions"].min()), int(tidy["sessions"].max())
     n_sessions = f"{lo}-{hi}, per row in column S" if uneven else str(hi)
     return header, rows, n_sessions
 
 
-TEX = {"%": r"\%", "_": r"\_", "^": r"\^{}", ">": "$>$", "<": "$<$", "Δ": r"$\Delta$",
-       "ω": r"$\omega$", "≥": r"$\geq$", "#": r"\#", "&": r"\&"}  # fmt: skip
+# --- the thesis's tables as studies --------------------------------------------------------
 
 
-def _tex(text: str) -> str:
-    """A cell's text for LaTeX: its special characters escaped (the markup :func:`_cell` wrote,
-    ``\\textbf{..}`` and ``$\\pm$``, left as it is)."""
-    return "".join(TEX.get(ch, ch) for ch in text)
-
-
-def _layout(header: list[str], rows: list[list[str]], caption: str, fmt: str) -> str:
-    """A Markdown table with its caption below, or a LaTeX tabular with it as a comment."""
-    if fmt == "tex":
-        header = [_tex(h) for h in header]
-        rows = [[_tex(c) for c in r] for r in rows]
-        caption = caption.replace("\n", " ")
-        cols = "l" + "c" * (len(header) - 1)
-        body = "\n".join(" & ".join(r) + r" \\" for r in rows)
-        head = " & ".join(header) + r" \\"
-        return (
-            f"% {caption}\n\\begin{{tabular}}{{{cols}}}\n\\hline\n{head}\n\\hline\n{body}\n"
-            "\\hline\n\\end{tabular}\n"
-        )
-    out = [f"| {' | '.join(header)} |", "|" + "|".join(["---"] * len(header)) + "|"]
-    out += [f"| {' | '.join(r)} |" for r in rows]
-    return "\n".join(out) + f"\n\n{caption}\n"
-
-
-# --- a study of any env: one row per algorithm and omega, learning and control metrics ---------
-
-# (column, header, decimals, kind)
-STUDY_METRICS = [
-    ("J_avg", "J_avg", 1, "learning"),
-    ("E_t", "E_t", 0, "learning"),
-    ("J_avg_t", "J_avg,t", 1, "learning"),
-    ("J_greedy", "J^pi_g", 1, "control"),
-    ("k_s", "k_s", 0, "control"),
-    ("e_s", "e_s", 2, "control"),
-]
-
-
-def _env_of(run: Run) -> tuple[str, str | None]:
-    env = run.config["env"]
-    return env["name"], env.get("id")
-
-
-def _env_text(env: tuple[str, str | None]) -> str:
-    return f"env.name={env[0]}" + (f", env.id={env[1]}" if env[1] is not None else "")
-
-
-def build_study(
-    root: Path, baseline: str | None = None, runs: list[Run] | None = None
-) -> pd.DataFrame:
-    """A tidy study table of the runs under ``root`` (or of ``runs``, found there), all of one
-    env (``env.name``, and ``env.id`` where set): one line per (row, metric) with mean, std, n,
-    p-value of Welch's test against the baseline row and the interval estimates of
-    :func:`intervals`. ``baseline``: the algo of that row (its first row where it has several
-    omegas); by default dqn where there is one, else the first row. A metric no session has
-    (k_s and e_s on an env with no error signal) is left out."""
-    root = Path(root)
-    runs = find_runs(root) if runs is None else runs
-    if not runs:
-        raise TableError(f"{root}: no runs")
-    env = _env_of(runs[0])
-    for run in runs[1:]:
-        if _env_of(run) != env:
-            raise TableError(
-                f"{root}: runs of two envs, {runs[0].path}/ ({_env_text(env)}) and {run.path}/ "
-                f"({_env_text(_env_of(run))}): a study table is of one env (put the others "
-                "under another --runs)"
-            )
-    groups = by_row(runs)
-    if baseline is None:
-        baseline = "dqn" if any(algo == "dqn" for algo, _ in groups) else next(iter(groups))[0]
-    base_key = next((k for k in groups if k[0] == baseline), None)
-    if base_key is None:
-        algos = ", ".join(dict.fromkeys(algo for algo, _ in groups))
-        raise TableError(f"{root}: no {baseline} runs for the baseline row (algos: {algos})")
-    order = [base_key, *(k for k in groups if k != base_key)]
-    lines = []
-    for key in order:
-        df = groups[key]
-        for col, _header, _dec, kind in STUDY_METRICS:
-            values = _values(df, col)
-            mean, std, n = stats.mean_std(values)
-            p = None
-            ref = groups[base_key] if key != base_key else None
-            if ref is not None:
-                p = stats.welch_p(values, _values(ref, col))
-            lines.append(
-                {
-                    "env": env[1] if env[1] is not None else env[0],
-                    "row": row_label(key),
-                    "algorithm": key[0],
-                    "omega": key[1],
-                    "baseline": key == base_key,
-                    "kind": kind,
-                    "metric": col,
-                    "n": n,
-                    "sessions": len(df),
-                    "mean": mean,
-                    "std": std,
-                    "p_value": p,
-                    "significant": p is not None and p < ALPHA,
-                    **intervals(col, df, ref),
-                }
-            )
-    tidy = pd.DataFrame(lines)
-    present = tidy.groupby("metric", sort=False)["n"].transform("max") > 0
-    return tidy[present].reset_index(drop=True)
-
-
-def render_study(
-    root: Path,
-    fmt: str = "md",
-    baseline: str | None = None,
-    stats_shown: str = "full",
-    runs: list[Run] | None = None,
-) -> str:
-    """:func:`build_study` as Markdown (``md``), LaTeX (``tex``) or the tidy CSV (``csv``);
-    ``stats_shown`` as in :func:`render`; ``runs``: as in :func:`build_study`."""
-    if stats_shown not in STATS:
-        raise TableError(f"stats={stats_shown!r}: choose one of {', '.join(STATS)}")
-    tidy = build_study(Path(root), baseline, runs)
-    if fmt == "csv":
-        return tidy.to_csv(index=False, float_format="%.6g")
-    shown = set(tidy["metric"])
-    columns = [(col, head, dec) for col, head, dec, _kind in STUDY_METRICS if col in shown]
-    header, rows, n_sessions = _grid(tidy, columns, fmt)
-    env = tidy["env"].iloc[0]
-    base = tidy.loc[tidy["baseline"], "row"].iloc[0]
-    title = f"Study: {env}, learning and control metrics against {base}"
+def thesis_table(
+    table: str, spec: TableSpec, runs: list[Run], root: Path, options: Options
+) -> StudyTable:
+    """A thesis table: mean ± std across sessions with Welch's bold marks (the thesis's values
+    beside with ``options.paper``) and, with ``options.stats == "full"``, a second table of
+    interval estimates, P(better), censored medians and power; its tidy data every column."""
+    tidy = build_spec(table, spec, runs, Path(root))
+    header, rows, n_sessions = grid(tidy, spec.columns, options.paper)
+    base = algo_label(spec.baseline)
     caption = (
-        f"{env}: mean ± std across sessions (S = {n_sessions}); first row: the baseline; bold: "
+        f"Table {table}: {spec.title}. Mean ± std across sessions (S = {n_sessions}); bold: "
         f"Welch's t-test against {base} gives p < {ALPHA}; (n/S): sessions where the metric "
         "exists."
     )
-    table = _layout(header, rows, caption, fmt)
-    if stats_shown == "full":
-        header, rows = _stats_rows(tidy, columns)
-        table += "\n" + _layout(header, rows, _stats_caption(base, tidy, columns, False), fmt)
-    return f"% {title}\n{table}" if fmt == "tex" else f"{title}\n\n{table}"
-
-
-# --- Section 4.3.1: the two claims of minimal-performance Q-learning --------------------------
-
-
-def mpql_sessions(root: Path) -> pd.DataFrame:
-    """Per mpQL session: when exploration stopped, and when the greedy rollout entered G."""
-    runs = [r for r in find_runs(Path(root)) if r.config["algo"]["name"] == "mpql"]
-    if not runs:
-        raise TableError(f"{root}: no mpql runs")
-    check_one_config(algo_label("mpql"), runs)  # their sessions are pooled into one table
-    rows = []
-    for run in runs:
-        if "explore_share" not in run.episodes:
-            raise TableError(f"{run.path}: episodes have no explore_share column")
-        d_bar = float(config_value(run, "algo.d_bar"))
-        k_s = int(config_value(run, "algo.k_s", whole=True))
-        errors = greedy_errors([run])
-        for session, ep in run.episodes.sort_values("episode").groupby("session"):
-            share = ep["explore_share"].to_numpy()
-            exploring = np.flatnonzero(share > 0)
-            err = errors[(str(run.path), session)].to_numpy()
-            inside = err < d_bar
-            k_enter = int(np.argmax(inside)) if inside.any() else None
-            k_stay = metrics.settling_step(err, d_bar)
-            rows.append(
-                {
-                    "run": str(run.path),
-                    "session": int(session),
-                    "last_exploring_episode": int(ep["episode"].iloc[exploring[-1]])
-                    if exploring.size
-                    else 0,
-                    "explore_share_last": float(share[-1]),
-                    "k_enter": k_enter,
-                    "k_stay": k_stay,
-                    "e_s_after": metrics.steady_state_error(err, k_stay),
-                    "d_bar": d_bar,
-                    "k_s": k_s,
-                    "claim1": bool(share[-1] == 0.0),
-                    "claim2": k_stay is not None and k_stay <= k_s,
-                }
-            )
-    return pd.DataFrame(rows)
-
-
-def render_mpql(root: Path, fmt: str = "md") -> str:
-    df = mpql_sessions(root)
-    if fmt == "csv":
-        return df.to_csv(index=False, float_format="%.6g")
-    na = lambda v: "N.A." if v is None or pd.isna(v) else f"{v:.0f}"  # noqa: E731
-    lines = [
-        "| session | last exploring episode | exploratory share, last episode | "
-        "greedy: first k in G | greedy: in G from k | e_s from there |",
-        "|---|---|---|---|---|---|",
-    ]
-    for _, r in df.iterrows():
-        e_s = "N.A." if pd.isna(r["e_s_after"]) else f"{r['e_s_after']:.3f}"
-        lines.append(
-            f"| {r['session']} | {r['last_exploring_episode']} "
-            f"| {100 * r['explore_share_last']:.1f}% | {na(r['k_enter'])} | {na(r['k_stay'])} "
-            f"| {e_s} |"
+    if any(col in POOLED for col, _h, _d in spec.columns):
+        caption += (
+            " Per track: the greedy returns on every evaluation track of every session pooled, "
+            "Welch's test and the intervals on those (resampling track returns, not sessions: "
+            "they speak for these snapshots, not for the method)."
         )
-    n = len(df)
-    c1, c2 = int(df["claim1"].sum()), int(df["claim2"].sum())
-    d_bar, k_s = df["d_bar"].iloc[0], df["k_s"].iloc[0]
-    lines += [
-        "",
-        f"Claim 1 (exploration falls to zero in every session): {c1}/{n} sessions explore on "
-        "no step of their last episode"
-        + (
-            f"; exploration stopped by episode {df['last_exploring_episode'].max()}." if c1 else "."
-        ),
-        f"Claim 2 (every trained greedy controller is within d_bar = {d_bar:g} of the goal "
-        f"before k_s = {k_s}, and stays): {c2}/{n} sessions"
-        + (f"; the latest enters for good at k = {df['k_stay'].max():.0f}." if c2 == n else "."),
-    ]
-    return "\n".join(lines) + "\n"
+    shown = [Table(header, rows, caption)]
+    if options.stats == "full":
+        header, rows = stats_rows(tidy, spec.columns, options.paper)
+        shown.append(Table(header, rows, stats_caption(base, tidy, spec.columns, options.paper)))
+    return StudyTable(tuple(shown), Table.from_frame(tidy, CSV_FLOAT), frame=tidy)
 
 
-# --- Section 5.4.1: the four claims of the herding study ---------------------------------------
+def thesis_study(
+    table: str, spec: TableSpec, figures: tuple[Figure, ...] = (), order: float = 100.0
+) -> Study:
+    """The :class:`~ctrl_bench.studies.base.Study` of a thesis table: key ``table``, the runs
+    ``spec.select`` chooses."""
+    return Study(
+        key=table,
+        title=f"Table {table}: {spec.title}",
+        help=f"Table {table}: {spec.title}",
+        select=spec.select,
+        table=partial(thesis_table, table, spec),
+        figures=figures,
+        order=order,
+    )
 
 
-def _herding_runs(root: Path, algo: str) -> list[Run]:
-    runs = [
-        r
-        for r in find_runs(Path(root))
-        if r.config["env"].get("name") == "herding" and r.config["algo"]["name"] == algo
-    ]
-    for r in runs:  # the claims name each run's E
-        config_value(r, "episodes", whole=True)
-    return runs
+# --- any study by its key ------------------------------------------------------------------
 
 
-def _reached(run: Run) -> tuple[int, int, list[float]]:
-    """Sessions whose greedy rollout brought the target into G and kept it, and their times."""
-    dt = float(config_value(run, "env.dt"))
-    k_s = run.control["k_s"]
-    times = [float(k) * dt for k in k_s if pd.notna(k)]
-    return len(times), len(k_s), times
+def study_table(
+    key: str, root: Path, options: Options | None = None, found: Found | None = None
+) -> StudyTable:
+    """The :class:`~ctrl_bench.studies.table.StudyTable` of the study ``key`` from the runs
+    under ``root`` (or ``found``, already read there)."""
+    options = options or Options()
+    if options.stats not in STATS:
+        raise TableError(f"stats={options.stats!r}: choose one of {', '.join(STATS)}")
+    return registry.get(key).build(found or Found(Path(root)), options)
 
 
-def render_herding(root: Path, fmt: str = "md") -> str:
-    """The thesis's four herding claims against our runs (one run per algo under ``root``)."""
-    rows = []
-
-    def fmt_times(ts):
-        return ", ".join(f"{t:.1f}" for t in ts) if ts else "-"
-
-    for algo, claim in (
-        ("tutor", "the tutor alone fails to bring the target into the goal region"),
-        ("ql", "QL's greedy policy still fails after training"),
-    ):
-        runs = _herding_runs(root, algo)
-        if not runs:
-            rows.append((claim, "no run", ""))
-            continue
-        run = min(runs, key=lambda r: r.config["episodes"])
-        n, s, ts = _reached(run)
-        rows.append(
-            (
-                claim,
-                f"{n}/{s} sessions reach the goal (E = {run.config['episodes']})",
-                f"settling time (s): {fmt_times(ts)}",
-            )
-        )
-    runs = _herding_runs(root, "ctql")
-    if runs:
-        run = min(runs, key=lambda r: r.config["episodes"])
-        ep = run.episodes[run.episodes["episode"] == 1]
-        first = ep["settling_time"].dropna().tolist() if "settling_time" in ep else []
-        rows.append(
-            (
-                "CTQL succeeds from its first episode",
-                f"{int(ep['goal'].sum())}/{len(ep)} sessions reach the goal in episode 1",
-                f"settling time (s): {fmt_times(first)}",
-            )
-        )
-        n, s, ts = _reached(run)
-        rows.append(
-            (
-                f"after {run.config['episodes']} episodes CTQL needs < 10 s (thesis: vs "
-                "about 68 s in its first episode)",
-                f"{n}/{s} greedy rollouts reach the goal; "
-                f"{sum(t < 10 for t in ts)}/{s} in under 10 s",
-                f"settling time (s): {fmt_times(ts)}",
-            )
-        )
-    else:
-        rows.append(("CTQL", "no run", ""))
-    if fmt == "csv":
-        return pd.DataFrame(rows, columns=["claim", "ours", "detail"]).to_csv(index=False)
-    out = ["| thesis's claim | what we measured | detail |", "|---|---|---|"]
-    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
-    return "\n".join(out) + "\n"
+def build(table: str, root: Path) -> pd.DataFrame:
+    """A study's tidy data frame (a thesis table: one line per (row, metric) with mean, std,
+    n, p-value, interval estimates and thesis values)."""
+    return study_table(table, root).frame
 
 
-# --- Table 6.2: the epidemic's scenarios over the Monte Carlo samples --------------------------
-
-EPIDEMIC_ROWS = {"regional": "Intermittent regional", "national": "Intermittent national",
-                 "lockdown": "National lockdown", "open": "No measures"}  # fmt: skip
-EPIDEMIC_COLUMNS = (("total_cases", "Total cases", 0), ("total_deaths", "Total deaths", 0),
-                    ("max_hospitalized", "Max ICU patients", 0),
-                    ("days_over_capacity", "Days over capacity", 0),
-                    ("regions_over_capacity", "Regions over capacity", 2),
-                    ("economic_cost_meur", "Economic cost [M euro]", 0))  # fmt: skip
-
-
-def build_epidemic(root: Path) -> pd.DataFrame:
-    """Table 6.2 tidy: one line per (scenario, metric) with mean, std over the samples, n,
-    and the thesis's printed mean and std."""
-    from ctrl_bench.results import find_sample_runs
-
-    runs = [r for r in find_sample_runs(Path(root)) if r.config["env"].get("name") == "epidemic"]
-    if not runs:
-        raise TableError(f"{root}: no runs of env=epidemic (samples.csv) for Table 6.2")
-    groups: dict = {}
-    for run in runs:
-        groups.setdefault(run.config["tutor"].get("name"), []).append(run)
-    paper = paper_values()
-    paper = paper[paper["table"] == "6.2"].set_index(["algorithm", "metric"])
-    rows = []
-    order = list(EPIDEMIC_ROWS)
-    for key in sorted(groups, key=lambda k: order.index(k) if k in order else 9):
-        rs = groups[key]
-        check_one_config(EPIDEMIC_ROWS.get(key, str(key)), rs)
-        df = pd.concat([r.samples for r in rs], ignore_index=True)
-        if df["sample"].duplicated().any():
-            raise TableError(
-                f"row {key}: a sample appears twice across {[str(r.path) for r in rs]}"
-            )
-        for col, _, _ in EPIDEMIC_COLUMNS:
-            v = df[col].to_numpy(dtype=float)
-            thesis = paper.loc[(key, col)] if (key, col) in paper.index else None
-            rows.append({
-                "scenario": key, "metric": col, "mean": float(v.mean()),
-                "std": float(v.std(ddof=1)) if len(v) > 1 else None, "n": len(v),
-                "params": rs[0].config["env"].get("params"),
-                "c_min": rs[0].config["tutor"].get("c_min"),
-                "thesis_mean": None if thesis is None else thesis["mean"],
-                "thesis_std": None if thesis is None else thesis["std"],
-            })  # fmt: skip
-    return pd.DataFrame(rows)
+def render(
+    table: str,
+    root: Path,
+    fmt: str = "md",
+    paper: bool = False,
+    stats_shown: str = "full",
+    baseline: str | None = None,
+) -> str:
+    """A study's table as Markdown (``md``), LaTeX (``tex``) or the tidy CSV (``csv``, every
+    column). ``stats_shown``: ``welch`` (mean ± std, Welch's test as bold) or ``full`` (and a
+    second table of interval estimates, P(better), censored medians and power); ``baseline``:
+    for a study without a fixed baseline (``study``)."""
+    if fmt not in ("md", "tex", "csv"):
+        raise TableError(f"format={fmt!r}: one of md, tex, csv")
+    doc = study_table(table, root, Options(paper=paper, stats=stats_shown, baseline=baseline))
+    return doc.render(fmt)
 
 
-def render_epidemic(root: Path, fmt: str = "md", paper: bool = False) -> str:
-    """Table 6.2: mean ± std over the samples of each scenario (the thesis's values beside)."""
-    tidy = build_epidemic(root)
-    if fmt == "csv":
-        return tidy.to_csv(index=False, float_format="%.6g")
-    header = ["Scenario"]
-    for _, title, _ in EPIDEMIC_COLUMNS:
-        header += [title] + ([f"{title} (thesis)"] if paper else [])
-    lines = []
-    for key, part in tidy.groupby("scenario", sort=False):
-        cells = [EPIDEMIC_ROWS.get(key, key)]
-        by = part.set_index("metric")
-        for col, _, dec in EPIDEMIC_COLUMNS:
-            r = by.loc[col]
-            cells.append(_cell(r["mean"], r["std"], 1, 1, dec, False, fmt))
-            if paper:
-                t = r["thesis_mean"]
-                cells.append(
-                    "-" if pd.isna(t) else _cell(t, r["thesis_std"], 1, 1, dec, False, fmt)
-                )
-        lines.append(cells)
-    n = int(tidy["n"].iloc[0])
-    params = tidy["params"].iloc[0]
-    c_min = next((c for c in tidy["c_min"] if c is not None and not pd.isna(c)), "-")
-    caption = (f"Table 6.2: the scenarios over one year, mean ± std over {n} samples "
-               f"(env.params={params}, regional and national C_min = {c_min}).")  # fmt: skip
-    return _layout(header, lines, caption, fmt)
+def __getattr__(name: str):
+    # what moved from this module into the study modules (mpql_sessions, build_epidemic, ...)
+    # is still found here, for code written before studies declared themselves
+    if not name.startswith("_"):
+        for module in registry.modules():
+            if hasattr(module, name):
+                return getattr(module, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

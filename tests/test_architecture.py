@@ -14,15 +14,24 @@ from ctrl_bench.agents.catalog import builtins
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "ctrl_bench"
-# what names no algorithm: everything but agents/ (where they are declared) and the
-# presentation layer's study declarations (tables.py, plots.py, report.py: to move beside
-# their scenarios)
+# the presentation layer: tables, figures, the report page and the studies' registry, which
+# read every scenario and algorithm from the study declarations (ctrl_bench/scenarios/
+# *_studies.py) and name none
+PRESENTATION = [
+    PACKAGE / "tables.py",
+    PACKAGE / "plots.py",
+    PACKAGE / "report.py",
+    *sorted((PACKAGE / "studies").glob("*.py")),
+]
+# what names no algorithm: everything but agents/ (where they are declared), the scenarios
+# and the study declarations beside them
 BLIND = [
     PACKAGE / "cli.py",
     PACKAGE / "config.py",
     PACKAGE / "results.py",
     *sorted((PACKAGE / "run").rglob("*.py")),
     *sorted((ROOT / "hydra_plugins").rglob("*.py")),
+    *PRESENTATION,
 ]
 NAMES = {a.name for a in builtins()}
 # "tutor" names an algorithm and a config group (tutor=NAME, the tutor.* keys) alike
@@ -40,6 +49,29 @@ def _strings(path: Path) -> set[str]:
 def test_no_algorithm_is_named_outside_its_declaration(path):
     named = _strings(path) & LITERALS
     assert not named, f"{path.relative_to(ROOT)} names {sorted(named)}"
+
+
+SCENARIOS = {yaml.safe_load(p.read_text())["name"] for p in (ROOT / "conf" / "env").glob("*.yaml")}
+
+
+def test_the_scenario_names_are_read_from_their_configs():
+    assert {"pendulum", "lunar", "carracing", "herding", "epidemic", "gym"} <= SCENARIOS
+
+
+@pytest.mark.parametrize("path", PRESENTATION, ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_scenario_is_named_in_the_presentation_layer(path):
+    named = _strings(path) & SCENARIOS
+    assert not named, f"{path.relative_to(ROOT)} names {sorted(named)}"
+
+
+def test_the_study_modules_live_beside_their_scenarios():
+    from ctrl_bench.studies import registry
+
+    found = [n for n in registry.module_names() if n.startswith("ctrl_bench.scenarios.")]
+    assert len(found) >= 5  # pendulum, lunar, car racing, herding, the epidemic
+    for name in found:
+        scenario = name.rpartition(".")[2].removesuffix(registry.SUFFIX)
+        assert (PACKAGE / "scenarios" / f"{scenario}.py").exists(), name
 
 
 def test_the_launcher_and_the_command_line_do_not_import_each_other():

@@ -8,7 +8,8 @@ import pytest
 import yaml
 
 from ctrl_bench import plots
-from ctrl_bench.results import TableError
+from ctrl_bench.results import TableError, find_runs
+from ctrl_bench.scenarios import pendulum_studies
 
 
 def _episodes(curves):
@@ -120,7 +121,7 @@ def test_title_names_the_band(deep_runs, band):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots()
-    plots.fig_5_8(plots.find_runs(deep_runs), ax, band=band)
+    pendulum_studies.fig_5_8(find_runs(deep_runs), ax, band=band)
     title = ax.get_title()
     plt.close(fig)
     want = {"std": "mean ± std", "ci": "mean and 95% bootstrap CI"}[band]

@@ -12,7 +12,8 @@ import pytest
 import yaml
 from conftest import run_cli
 
-from ctrl_bench import plots, results, tables
+from ctrl_bench import results, tables
+from ctrl_bench.scenarios import herding_studies
 from ctrl_bench.tables import TableError
 
 TINY = ["algo=ql", "sessions=2", "episodes=20"]
@@ -202,7 +203,7 @@ def test_greedy_csv_inf_or_missing(made, tmp_path):
     with pytest.raises(TableError, match=r"greedy\.csv: missing"):
         results.greedy_errors(results.find_runs(tmp_path))
     with pytest.raises(TableError, match=r"first_episode\.csv: missing"):
-        plots._csv(results.find_runs(tmp_path)[0], "first_episode.csv")
+        herding_studies._csv(results.find_runs(tmp_path)[0], "first_episode.csv")
 
 
 def _car_run(root, name, tracks_per_session, algo="dqn"):

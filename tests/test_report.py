@@ -16,6 +16,8 @@ import yaml
 from ctrl_bench import cli, report, tables
 from ctrl_bench.results import TableError
 from ctrl_bench.run.records import CONTROL_COLUMNS, EPISODE_COLUMNS
+from ctrl_bench.studies import generic_studies
+from ctrl_bench.studies.table import Cell, Table, html
 
 ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "results" / "deep" / "runs" / "table5_5"
@@ -157,7 +159,9 @@ def test_page_holds_every_table_figure_and_row(study):
     assert list(page.tidy) == ["5.1", "5.3", "study:CartPole-v1"]
     for key in ("5.1", "5.3"):
         assert page.tidy[key] == _records(tables.render(key, study, fmt="csv"))
-    assert page.tidy["study:CartPole-v1"] == _records(tables.render_study(study / "gym", fmt="csv"))
+    assert page.tidy["study:CartPole-v1"] == _records(
+        generic_studies.render_study(study / "gym", fmt="csv")
+    )
     # the human-readable tables, their captions and the thesis's values beside
     words = "".join(page.text)
     assert "Table 5.1: Learning metrics, inverted pendulum, reward (3.8)" in words
@@ -206,9 +210,8 @@ def test_committed_runs_of_table_5_5():
     assert "no provenance recorded" not in words
 
 
-def test_markdown_tables_become_html():
-    md = "| a | b <x> |\n|---|---|\n| **1 ± 2** | c & d |\n\nA caption.\n"
-    out = report.markdown_to_html(md)
+def test_structured_tables_become_html():
+    out = html(Table(["a", "b <x>"], [[Cell("1 ± 2", bold=True), "c & d"]], "A caption."))
     assert "<th>b &lt;x&gt;</th>" in out and "<td><b>1 ± 2</b></td>" in out
     assert "<td>c &amp; d</td>" in out and '<p class="caption">A caption.</p>' in out
 

@@ -11,6 +11,7 @@ from scipy import stats as st
 from ctrl_bench import results, tables
 from ctrl_bench.results import TableError
 from ctrl_bench.run.records import CONTROL_COLUMNS, EPISODE_COLUMNS, GREEDY_COLUMNS
+from ctrl_bench.studies import generic_studies
 
 E, N, S = 12, 4, 3
 
@@ -67,7 +68,7 @@ def study(tmp_path):
 
 
 def test_study_table_of_a_gym_env(study):
-    tidy = tables.build_study(study)
+    tidy = generic_studies.build_study(study)
     assert list(dict.fromkeys(tidy["row"])) == ["DQN", "CT-DQN (ω = 0.05)"]  # baseline first
     assert list(dict.fromkeys(tidy["metric"])) == ["J_avg", "E_t", "J_avg_t", "J_greedy"]
     t = tidy.set_index(["row", "metric"])
@@ -79,7 +80,7 @@ def test_study_table_of_a_gym_env(study):
     assert t.loc[("CT-DQN (ω = 0.05)", "E_t"), "n"] == 2  # one session never held the goal
     assert t.loc[("DQN", "E_t"), "n"] == 0
 
-    md = tables.render_study(study)
+    md = generic_studies.render_study(study)
     lines = md.splitlines()
     assert "CartPole-v1" in lines[0]
     assert lines[2].startswith("| Algorithm | J_avg | E_t | J_avg,t | J^pi_g |")
@@ -87,22 +88,22 @@ def test_study_table_of_a_gym_env(study):
     bold = "**40.0 ± 10.0**" if p < tables.ALPHA else "40.0 ± 10.0"
     assert lines[5].startswith(f"| CT-DQN (ω = 0.05) | {bold} | 11 ± 0 (2/3) |")
     assert "k_s" not in md and "e_s" not in md  # no session has them
-    assert r"\begin{tabular}{lcccc}" in tables.render_study(study, fmt="tex")
-    assert "p_value" in tables.render_study(study, fmt="csv").splitlines()[0]
+    assert r"\begin{tabular}{lcccc}" in generic_studies.render_study(study, fmt="tex")
+    assert "p_value" in generic_studies.render_study(study, fmt="csv").splitlines()[0]
 
-    other = tables.build_study(study, baseline="ctdqn")
+    other = generic_studies.build_study(study, baseline="ctdqn")
     assert other["row"].iloc[0] == "CT-DQN (ω = 0.05)" and other["baseline"].iloc[0]
     with pytest.raises(TableError, match="no ql runs for the baseline row"):
-        tables.build_study(study, baseline="ql")
+        generic_studies.build_study(study, baseline="ql")
     assert results.greedy_errors(results.find_runs(study)).shape == (N + 1, 2 * S)
 
 
 def test_study_of_two_envs_is_refused(study):
     _gym_run(study, "mc", "dqn", [1.0, 2.0, 3.0], env_id="MountainCar-v0")
     with pytest.raises(TableError, match="env.id=CartPole-v1.*env.id=MountainCar-v0"):
-        tables.render_study(study)
+        generic_studies.render_study(study)
 
 
 def test_study_of_no_runs(tmp_path):
     with pytest.raises(TableError, match="no runs"):
-        tables.build_study(tmp_path)
+        generic_studies.build_study(tmp_path)

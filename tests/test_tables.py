@@ -148,11 +148,12 @@ def test_a_study_figure_of_any_env(runs, tmp_path):
 
     from ctrl_bench import plots
     from ctrl_bench.results import find_runs
+    from ctrl_bench.studies import generic_studies
 
     out = plots.render("study", runs, tmp_path / "s.png")
     assert out.read_bytes()[:4] == b"\x89PNG"
     fig, ax = plt.subplots()
-    plots.fig_study(find_runs(runs), ax)
+    generic_studies.fig_study(find_runs(runs), ax)
     labels = [line.get_label() for line in ax.get_lines()]
     assert labels[:2] == ["QL", "CTQL"]  # every row, in the tables' order
     plt.close(fig)
