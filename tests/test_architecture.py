@@ -18,6 +18,7 @@ PACKAGE = ROOT / "ctrl_bench"
 # read every scenario and algorithm from the study declarations (ctrl_bench/scenarios/
 # *_studies.py) and name none
 PRESENTATION = [
+    PACKAGE / "cli.py",
     PACKAGE / "tables.py",
     PACKAGE / "plots.py",
     PACKAGE / "report.py",
