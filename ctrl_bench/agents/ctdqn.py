@@ -28,11 +28,14 @@ class CTDQN(EpsilonGreedyTutoring, DQN):
     (:class:`ctrl_bench.agents.tutored.TutoredExploration` on DQN).
 
     :param policy: as for :class:`stable_baselines3.DQN`
-    :param env: as for :class:`stable_baselines3.DQN` (one environment)
-    :param tutor: callable from one raw observation to a discrete action, like ``predict``;
-        needed when ``omega > 0``
-    :param omega: probability of the tutor's action at a training step, eq. (5.10)
-    :param kwargs: every other :class:`stable_baselines3.DQN` argument
+    :param env: as for :class:`stable_baselines3.DQN` (any number of envs)
+    :param tutor: callable from one env's raw observation to a discrete action, like
+        ``predict`` (or ``batched = True``: from all envs' to one action per env); needed
+        when ``omega > 0``; keyword-only
+    :param omega: probability of the tutor's action at a training step, eq. (5.10), a real
+        number in [0, 1]; keyword-only
+    :param kwargs: every other :class:`stable_baselines3.DQN` argument (positional ones as
+        DQN takes them: ``CTDQN("MlpPolicy", env, 5e-3)`` is DQN's learning rate)
     """
 
 
@@ -40,11 +43,12 @@ class EpisodeTargetUpdate(BaseCallback):
     """Copy the online Q-network into the target network at the end of every episode (A.1).
 
     Use with ``target_update_interval`` larger than the run, so that SB3's own step-based
-    update never fires.
+    update never fires. With several envs the copy follows any env's episode end (once a
+    step, however many end at it).
     """
 
     def _on_step(self) -> bool:
-        if self.locals["dones"][0]:
+        if np.any(self.locals["dones"]):
             m = self.model
             online, target = (
                 (m.q_net, m.q_net_target)
@@ -61,7 +65,10 @@ class EpisodeRecorder(BaseCallback):
 
     The env reports the episode's goal condition in ``info["goal"]`` at its last step.
     Training stops after ``episodes`` episodes; ``on_episode(e, recorder)`` runs after each
-    (for the greedy snapshot, progress, and the NaN check).
+    (for the greedy snapshot, progress, and the NaN check). With several envs every env's
+    episodes are recorded, one row per finished episode in the order they finish (envs that
+    finish at the same step in env order), and ``env_index[r]`` is the env of row ``r``; who
+    acted is read per env from the model's ``last_source``.
 
     :param episodes: E, the number of episodes to train
     :param on_episode: called as ``on_episode(e, recorder)`` after episode e (1-based)
@@ -72,6 +79,10 @@ class EpisodeRecorder(BaseCallback):
         self.episodes = episodes
         self.on_episode = on_episode
         self.tally = EpisodeTally(episodes)  # one row per episode: records.OUT
+        self.env_index = np.zeros(episodes, dtype=np.int64)  # the env of each row
+        # each env's running episode: with one env the table's own tally (as the reference
+        # engine's checkpoints read it), with more one each, closed into the table
+        self._running: list[EpisodeTally] = [self.tally]
 
     @property
     def out(self):
@@ -81,19 +92,45 @@ class EpisodeRecorder(BaseCallback):
     def e(self) -> int:
         return self.tally.e
 
+    def _init_callback(self) -> None:
+        n = self.training_env.num_envs
+        if len(self._running) != n:  # a first learn, or other envs: episodes begin afresh
+            self._running = [self.tally] if n == 1 else [EpisodeTally(0) for _ in range(n)]
+
     def _on_step(self) -> bool:
-        self.tally.step(self.locals["rewards"][0], self.model.last_source)
-        if not self.locals["dones"][0]:
-            return True
-        self.tally.close(self.locals["infos"][0].get("goal", False))
-        if self.on_episode is not None:
-            self.on_episode(self.e, self)
+        dones, rewards, infos = self.locals["dones"], self.locals["rewards"], self.locals["infos"]
+        sources = np.broadcast_to(self.model.last_source, np.shape(dones))  # an int reads too
+        for i, running in enumerate(self._running):
+            running.step(rewards[i], sources[i])
+        for i in np.flatnonzero(dones):
+            if self.e >= self.episodes:  # two envs ended at the E-th episode's step
+                break
+            self._close(i, infos[i].get("goal", False))
+            if self.on_episode is not None:
+                self.on_episode(self.e, self)
         return self.e < self.episodes
 
-    def frame(self):
+    def _close(self, i: int, goal) -> None:
+        """Env ``i``'s running episode into the next row of the table."""
+        running, table = self._running[i], self.tally
+        if running is not table:  # the table's tally closes it, from env i's running sums
+            table.ret, table.length, table.counts[:] = running.ret, running.length, running.counts
+            running.ret, running.length = 0.0, 0
+            running.counts[:] = 0
+        self.env_index[table.e] = i
+        table.close(goal)
+
+    def frame(self, env: bool = False):
         """The episodes recorded so far as the rows of ``episodes.csv`` (a pandas DataFrame:
-        return, length, goal, tutor_share, random_share, explore_share)."""
-        return records.episodes_frame(0, self.out[: self.e]).drop(columns="session")
+        return, length, goal, tutor_share, random_share, explore_share).
+
+        :param env: add the column ``env``, the env index of each episode (not a column of
+            ``episodes.csv``)
+        """
+        frame = records.episodes_frame(0, self.out[: self.e]).drop(columns="session")
+        if env:
+            frame["env"] = self.env_index[: self.e]
+        return frame
 
 
 # --- checkpoints: resume a session mid-way with the records an uninterrupted run would give --
@@ -206,6 +243,11 @@ class Checkpoint(BaseCallback):
         super().__init__()
         self.every, self.save, self.recorder, self.env = every, save, recorder, env
         self._saved = recorder.e
+
+    def _init_callback(self) -> None:
+        # a restore replays env 0's reset and the recorder's one running episode
+        if self.training_env.num_envs != 1:
+            raise ValueError(f"checkpoints restore one env: {self.training_env.num_envs} envs")
 
     def _on_step(self) -> bool:
         return True
