@@ -15,8 +15,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -e '.[dev,ray,docs]'
 	touch $(STAMP)
 
+# the suite on TEST_JOBS processes (pytest-xdist; TEST_JOBS=0: in this process alone)
+TEST_JOBS ?= 2
 test: install
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_JOBS)
 
 lint: install
 	$(BIN)/ruff check ctrl_bench hydra_plugins tests bench results
