@@ -18,13 +18,11 @@ timed() {  # study, then the command: its wall seconds appended to the study's w
   echo "$(( SECONDS - t0 )) s: $*" >> "$R/$study/wall.txt"
 }
 
-pack() {
+pack() {  # the study's finished runs, and their provenance with the sitting's wall times
   local study=$1
   $BIN/python results/pack_runs.py "$R/$study" "$DEST/$study" > /dev/null
-  local wall
-  wall=$(awk '{s += $1} END {print s " s over " NR " commands"}' "$R/$study/wall.txt")
   $BIN/python results/provenance.py "$DEST/$study" --title "results/claims/runs/$study" \
-    --wall "$wall" > "$DEST/$study/PROVENANCE.md"
+    --wall "$R/$study/wall.txt" > "$DEST/$study/PROVENANCE.md"
 }
 
 for study in $STUDIES; do
