@@ -249,13 +249,3 @@ def png(figure: Figure, found: Found, band: str = "std") -> bytes:
     finally:
         plt.close(fig)
     return buf.getvalue()
-
-
-def __getattr__(name: str):
-    # the figure functions moved into the study modules (fig_5_8, ...) are still found here,
-    # for code written before studies declared themselves
-    if not name.startswith("_"):
-        for module in registry.modules():
-            if hasattr(module, name):
-                return getattr(module, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -495,13 +495,3 @@ def render(
         raise TableError(f"format={fmt!r}: one of md, tex, csv")
     doc = study_table(table, root, Options(paper=paper, stats=stats_shown, baseline=baseline))
     return doc.render(fmt)
-
-
-def __getattr__(name: str):
-    # what moved from this module into the study modules (mpql_sessions, build_epidemic, ...)
-    # is still found here, for code written before studies declared themselves
-    if not name.startswith("_"):
-        for module in registry.modules():
-            if hasattr(module, name):
-                return getattr(module, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

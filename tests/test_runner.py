@@ -127,7 +127,9 @@ def test_mpql_run_records_its_design_and_exploration(cli, tmp_path):
         assert plots.render(fig, tmp_path, tmp_path / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
     claims = tables.render("mpql", tmp_path)
     assert "Claim 1" in claims and "Claim 2" in claims
-    per_session = tables.mpql_sessions(tmp_path)
+    from ctrl_bench.scenarios.pendulum_studies import mpql_sessions
+
+    per_session = mpql_sessions(tmp_path)
     assert per_session["explore_share_last"].iloc[0] == ep["explore_share"].iloc[-1]
 
 

@@ -91,15 +91,6 @@ def test_help_lists_every_key(command, listed, capsys):
             assert study.help in " ".join(out.split()), study.key
 
 
-def test_moved_names_are_still_found_where_they_were():
-    from ctrl_bench import plots
-    from ctrl_bench.scenarios import herding_studies, pendulum_studies
-
-    assert tables.mpql_sessions is pendulum_studies.mpql_sessions
-    assert plots.fig_5_2 is herding_studies.fig_5_2
-    assert not hasattr(tables, "CHOICES") and not hasattr(tables, "_no_such_name")
-
-
 def test_a_declaration_is_one_line_of_help():
     with pytest.raises(ValueError, match="help must be one line"):
         Study("x", "X", "two\nlines", Select(), lambda runs, root, options: None)
