@@ -20,6 +20,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -29,10 +30,14 @@ from ctrl_bench import metrics
 from ctrl_bench.checks import ConfigError
 from ctrl_bench.run.records import GOAL, RETURN
 
+if TYPE_CHECKING:
+    from ctrl_bench.studies.table import StudyTable
+
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"  # as ctrl_bench.cli's
 METRICS = ("E_t", "J_avg", "J_avg_t", "k_s", "e_s", "J_greedy")
 GRID_KEYS = ("base", "tie", "learning", "structural", "targets", "thesis_sessions",
              "missing_penalty", "absent_penalty", "reproduced_loss")  # fmt: skip
+OPTIONAL_KEYS = ("title", "labels")  # the table's heading; a label per reward for its columns
 
 
 class CalibrationError(ValueError):
@@ -49,9 +54,18 @@ def load_grid(path: Path) -> dict:
         grid = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as e:
         raise CalibrationError(f"{path}: cannot read the grid ({e})") from None
-    if not isinstance(grid, dict) or set(grid) != set(GRID_KEYS):
+    if (
+        not isinstance(grid, dict)
+        or not set(GRID_KEYS) <= set(grid)
+        or not set(grid) <= {*GRID_KEYS, *OPTIONAL_KEYS}
+    ):
         have = sorted(grid) if isinstance(grid, dict) else type(grid).__name__
-        raise CalibrationError(f"{path}: a grid has the keys {', '.join(GRID_KEYS)}; got {have}")
+        raise CalibrationError(
+            f"{path}: a grid has the keys {', '.join(GRID_KEYS)} (and may have "
+            f"{', '.join(OPTIONAL_KEYS)}); got {have}"
+        )
+    if not isinstance(grid.get("labels", {}), dict):
+        raise CalibrationError(f"{path}: labels must map each reward to its columns' label")
     for part in ("learning", "structural"):
         for key, values in grid[part].items():
             if not isinstance(values, list) or not values:
@@ -312,61 +326,86 @@ def _fmt(v, dec=0) -> str:
     return "-" if v is None or pd.isna(v) else f"{v:.{dec}f}"
 
 
-def render(grid_path: Path, screening: Path, candidates: Path | None = None, head: int = 20):
-    """Markdown: the screening's ``head`` best points and, with ``candidates``, the
-    thesis-scale reruns with the chosen setting and the runner-up."""
+def study_table(
+    grid_path: Path,
+    screening: Path,
+    candidates: Path | None = None,
+    head: int = 20,
+    shown: str | None = None,
+) -> StudyTable:
+    """The calibration as a structured table: the screening's ``head`` best points and, with
+    ``candidates``, the reruns at the thesis's scale with the chosen setting and the runner-up;
+    its tidy data is every point's loss, z-scores and means (a ``stage`` column says which
+    file). ``shown``: the grid's path as the text names it (default: ``grid_path``)."""
+    from ctrl_bench.studies.table import StudyTable, Table
+
     grid = load_grid(grid_path)
     names = [f"{r}:{m}" for r, m, _mu, _s in grid["targets"]]
-    short = [f"{m} ({'3.8' if r == 'prize' else '3.9'})" for r, m, _mu, _s in grid["targets"]]
+    labels = grid.get("labels") or {}
+    short = [f"{m} ({labels.get(r, r)})" for r, m, _mu, _s in grid["targets"]]
+    header = ["rank", "setting", "L", "missing", *short]
 
-    def table(df: pd.DataFrame, n: int) -> list[str]:
-        out = [
-            "| rank | setting | L | missing | " + " | ".join(short) + " |",
-            "|---|---|---|---|" + "---|" * len(names),
+    def rows(df: pd.DataFrame, n: int) -> list[list[str]]:
+        return [
+            [str(i + 1), f"`{r['point']}`", f"{r['loss']:.1f}", str(int(r["missing"]))]
+            + [f"{_fmt(r[f'{k}:mean'])} ({_fmt(r[f'{k}:z'], 1)})" for k in names]
+            for i, r in df.head(n).iterrows()
         ]
-        for i, r in df.head(n).iterrows():
-            cells = [f"{_fmt(r[f'{k}:mean'])} ({_fmt(r[f'{k}:z'], 1)})" for k in names]
-            out.append(
-                f"| {i + 1} | `{r['point']}` | {r['loss']:.1f} | {int(r['missing'])} | "
-                + " | ".join(cells)
-                + " |"
-            )
-        return out
 
     thesis = " | ".join(f"{mu:g} ± {s:g}" for _r, _m, mu, s in grid["targets"])
     scr = losses(read(screening), grid)
     s_n = int(read(screening)["sessions"].iloc[0])
-    lines = [
-        "# Calibration of the QL rows (Tables 5.1-5.4)",
-        "",
-        f"Protocol: `PROTOCOL.md`. Grid: `{grid_path}` ({len(points(grid))} settings). Each "
-        "cell: our mean (its z-score against the thesis, both standard errors); L = sum of "
-        f"z^2 + {grid['missing_penalty']:g} per missing (target, session) value. Thesis: "
-        f"{thesis}.",
-        "",
-        f"## Screening: {len(scr)} settings, S = {s_n} per reward, the {head} of lowest loss",
-        "",
-        *table(scr, head),
+    title = grid.get("title") or f"Calibration of {Path(grid_path).stem}"
+    intro = (
+        f"Protocol: `PROTOCOL.md`. Grid: `{shown or grid_path}` ({len(points(grid))} settings). "
+        "Each cell: our mean (its z-score against the thesis, both standard errors); L = sum "
+        f"of z^2 + {grid['missing_penalty']:g} per missing (target, session) value. Thesis: "
+        f"{thesis}."
+    )
+    tables = [
+        Table(
+            header,
+            rows(scr, head),
+            heading=f"Screening: {len(scr)} settings, S = {s_n} per reward, the {head} of "
+            "lowest loss",
+        )
     ]
+    tidy = [scr.assign(stage="screening")]
     if candidates is not None:
         cand = losses(read(candidates), grid)
         c_n = int(read(candidates)["sessions"].iloc[0])
         z_ok = cand[[f"{k}:z" for k in names]].abs().le(2).all(axis=1)
         ok = z_ok & cand["loss"].le(grid["reproduced_loss"]) & cand["missing"].eq(0)
-        lines += [
-            "",
-            f"## Candidates at the thesis's scale: S = {c_n} per reward, fresh seeds",
-            "",
-            *table(cand, len(cand)),
-            "",
+        chosen = (
             f"Chosen (lowest loss): `{cand['point'].iloc[0]}`, L = {cand['loss'].iloc[0]:.1f}."
             + (
                 f" Runner-up: `{cand['point'].iloc[1]}`, L = {cand['loss'].iloc[1]:.1f}."
                 if len(cand) > 1
                 else ""
-            ),
+            )
+        )
+        verdict = (
             f"Reproduced (every |z| <= 2 and L <= {grid['reproduced_loss']:g}, nothing "
             f"missing): {'yes' if ok.iloc[0] else 'no'} for the chosen setting; "
-            f"{int(ok.sum())} of {len(cand)} candidates.",
-        ]
-    return "\n".join(lines) + "\n"
+            f"{int(ok.sum())} of {len(cand)} candidates."
+        )
+        tables.append(
+            Table(
+                header,
+                rows(cand, len(cand)),
+                heading=f"Candidates at the thesis's scale: S = {c_n} per reward, fresh seeds",
+                caption=chosen,
+                notes=(verdict,),
+            )
+        )
+        tidy.append(cand.assign(stage="candidates"))
+    frame = pd.concat(tidy, ignore_index=True)
+    frame = frame[["stage", *[c for c in frame.columns if c != "stage"]]]
+    return StudyTable(
+        tuple(tables), Table.from_frame(frame), title=f"# {title}", intro=intro, frame=frame
+    )
+
+
+def render(grid_path: Path, screening: Path, candidates: Path | None = None, head: int = 20):
+    """Markdown: :func:`study_table` rendered (``ctrl-bench calibrate table``)."""
+    return study_table(grid_path, screening, candidates, head).render("md")

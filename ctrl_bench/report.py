@@ -204,6 +204,8 @@ def _section_html(s: Section) -> str:
     if s.error is not None:
         parts.append(f'<p class="note">Not built: {_esc(s.error)}</p>')
         return "\n".join([*parts, "</section>"])
+    if s.table.intro:
+        parts.append(f"<p>{_esc(s.table.intro)}</p>")
     parts += [structured.html(t, wrap="scroll") for t in s.table.tables]
     tidy = s.table.tidy
     parts += [

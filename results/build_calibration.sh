@@ -4,12 +4,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 DIR=results/tabular/calibration
-GRID=conf/calibration/pendulum_ql.yaml
 [ -f $DIR/screening.csv ] || { echo "no $DIR/screening.csv"; exit 0; }
-cand=()
-[ -f $DIR/candidates.csv ] && cand=(--candidates $DIR/candidates.csv)
-$BIN/ctrl-bench calibrate table --grid $GRID --screening $DIR/screening.csv "${cand[@]}" \
-  --output $DIR/calibration.md
+# the calibration study reads the folder: screening.csv (screening.json names the grid) and
+# candidates.csv where the reruns are there
+$BIN/ctrl-bench table calibration --runs $DIR --output $DIR/calibration.md
 [ -d $DIR/heldout/runs ] || exit 0
 for t in 5.1 5.2 5.3 5.4; do
   runs=$DIR/heldout/runs/table5_1

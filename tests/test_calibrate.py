@@ -2,7 +2,9 @@
 `ctrl-bench calibrate`: its points, its loss, resume and the ranking table."""
 
 import dataclasses
+import io
 import math
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -159,3 +161,21 @@ def test_calibrate_runs_resumes_and_ranks(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         cli.main(["calibrate", "table", "--grid", str(grid), "--screening", "nope.csv"])
     assert e.value.code == 2
+
+    # the calibration is a registered study: `ctrl-bench table calibration` reads its folder
+    folder = tmp_path / "cal"
+    folder.mkdir()
+    (folder / "screening.csv").write_bytes(out.read_bytes())
+    (folder / "screening.json").write_text(f'{{"grid": "{grid}"}}')
+    assert cli.main(["table", "calibration", "--runs", str(folder)]) == 0
+    assert capsys.readouterr().out == calibrate.render(grid, out)
+    (folder / "candidates.csv").write_bytes(out.read_bytes())
+    assert cli.main(["table", "calibration", "--runs", str(folder), "--format", "csv"]) == 0
+    tidy = pd.read_csv(io.StringIO(capsys.readouterr().out))
+    assert list(tidy["stage"].unique()) == ["screening", "candidates"] and len(tidy) == 2 * 4
+    assert all(g["loss"].is_monotonic_increasing for _, g in tidy.groupby("stage"))
+    shutil.copytree(folder, tmp_path / "cal2")
+    with pytest.raises(SystemExit) as e:  # two calibrations under one --runs: name one
+        cli.main(["table", "calibration", "--runs", str(tmp_path)])
+    assert e.value.code == 2
+    assert "2 calibration folders" in capsys.readouterr().err

@@ -33,7 +33,7 @@ THESIS = [f"5.{i}" for i in range(1, 11)]
 def test_every_study_has_a_key_a_title_and_a_line_of_help():
     found = registry.studies()
     assert [s.key for s in found][: len(THESIS)] == THESIS  # in the thesis's order
-    assert {"mpql", "herding", "6.2", "study"} <= set(registry.study_keys())
+    assert {"mpql", "herding", "6.2", "calibration", "study"} <= set(registry.study_keys())
     assert len(set(registry.study_keys())) == len(found)
     for study in found:
         for text in (study.key, study.title, study.help):
@@ -60,6 +60,7 @@ def test_every_figure_is_declared_once_with_a_line_of_help():
 def test_the_built_in_studies_live_beside_their_scenarios():
     names = [n for n in registry.module_names() if n.startswith("ctrl_bench.")]
     assert names == [
+        "ctrl_bench.studies.calibration_studies",
         "ctrl_bench.studies.generic_studies",
         "ctrl_bench.scenarios.carracing_studies",
         "ctrl_bench.scenarios.epidemic_studies",

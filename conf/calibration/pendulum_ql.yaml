@@ -26,4 +26,6 @@ targets:                     # the thesis's QL rows: [reward, metric, mean, std]
 thesis_sessions: 10
 missing_penalty: 4.0         # per (target, session) without a value: a 2-sigma miss
 absent_penalty: 100.0        # a target no session has
+title: Calibration of the QL rows (Tables 5.1-5.4)  # the table's heading
+labels: {prize: "3.8", gym: "3.9"}   # each reward's columns: its equation's number
 reproduced_loss: 15.51       # chi^2 with 8 degrees of freedom, 95%: "reproduced" needs L <= this and every |z| <= 2

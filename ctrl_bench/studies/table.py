@@ -46,12 +46,15 @@ class Table:
     :param rows: the rows, each as many cells as the header (strings are taken as plain cells)
     :param caption: one line that says what the table holds; empty: none
     :param notes: further lines after the caption (the claims a table tests, ...)
+    :param heading: a heading above the table (a Markdown ``##`` line, an HTML ``<h4>``);
+        empty: none
     """
 
     header: tuple[Cell, ...]
     rows: tuple[tuple[Cell, ...], ...] = ()
     caption: str = ""
     notes: tuple[str, ...] = ()
+    heading: str = ""
 
     def __post_init__(self):
         # frozen: normalise through object.__setattr__, so that builders may pass plain lists
@@ -88,12 +91,15 @@ class StudyTable:
     :param title: a line above the tables, where the study's title depends on its runs
         (the study table of any env names its env and baseline); empty: none
     :param frame: the tidy data as a data frame (for callers that compute with it)
+    :param intro: a paragraph between the title and the tables (what the cells are); empty:
+        none
     """
 
     tables: tuple[Table, ...]
     tidy: Table
     title: str = ""
     frame: pd.DataFrame | None = field(default=None, compare=False, repr=False)
+    intro: str = ""
 
     def render(self, fmt: str) -> str:
         """The study's output as ``md`` (its title, then its tables one after the other), ``tex``
@@ -101,10 +107,10 @@ class StudyTable:
         if fmt == "csv":
             return csv(self.tidy)
         if fmt == "md":
-            head = f"{self.title}\n\n" if self.title else ""
+            head = "".join(f"{line}\n\n" for line in (self.title, self.intro) if line)
             return head + "\n".join(markdown(t) for t in self.tables)
         if fmt == "tex":
-            head = f"% {self.title}\n" if self.title else ""
+            head = "".join(f"% {line}\n" for line in (self.title, self.intro) if line)
             return head + "\n".join(latex(t) for t in self.tables)
         raise ValueError(f"format {fmt!r}: one of {', '.join(FORMATS)}")
 
@@ -119,7 +125,8 @@ def _md(cell: Cell) -> str:
 def markdown(table: Table) -> str:
     """A pipe table, then (after a blank line) its caption and notes, one a line."""
     n = len(table.header)
-    out = [f"| {' | '.join(_md(c) for c in table.header)} |", "|" + "|".join(["---"] * n) + "|"]
+    out = [f"## {table.heading}", ""] if table.heading else []
+    out += [f"| {' | '.join(_md(c) for c in table.header)} |", "|" + "|".join(["---"] * n) + "|"]
     out += [f"| {' | '.join(_md(c) for c in r)} |" for r in table.rows]
     after = [line for line in (table.caption, *table.notes) if line]
     if after:
@@ -149,7 +156,9 @@ def latex(table: Table) -> str:
     cols = "l" + "c" * (len(header) - 1)
     body = "\n".join(" & ".join(_tex(c) for c in r) + r" \\" for r in table.rows)
     head = " & ".join(header) + r" \\"
-    caption = f"% {table.caption.replace(chr(10), ' ')}\n" if table.caption else ""
+    caption = "".join(
+        f"% {line.replace(chr(10), ' ')}\n" for line in (table.heading, table.caption) if line
+    )
     notes = "".join(f"% {n}\n" for n in table.notes)
     return (
         f"{caption}\\begin{{tabular}}{{{cols}}}\n\\hline\n{head}\n\\hline\n{body}\n"
@@ -201,5 +210,7 @@ def html(
         out = f"<table{attr}>\n<thead><tr>{head}</tr></thead>\n<tbody>\n{rows}\n</tbody></table>"
     if wrap is not None:
         out = f'<div class="{_esc(wrap)}">{out}</div>'
+    if table.heading:
+        out = f"<h4>{_esc(table.heading)}</h4>\n{out}"
     lines = [line for line in (table.caption, *table.notes) if line]
     return "\n".join([out, *(f'<p class="caption">{_esc(line)}</p>' for line in lines)])
