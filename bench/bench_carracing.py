@@ -21,10 +21,21 @@ import numpy as np
 import torch
 from gymnasium.envs.box2d.car_racing import CarRacing
 
+from ctrl_bench import build_spec, compose
 from ctrl_bench.agents.cnn import ThesisCNN
 from ctrl_bench.agents.ctdqn import CTDQN
 from ctrl_bench.scenarios import carracing as cr
 from ctrl_bench.scenarios.carracing_render import FastCarRacing
+
+SPEC = build_spec(compose(["env=carracing", "algo=ctdqn"]))  # the scenario and tutor of conf/
+
+
+def make_env(steps: int) -> cr.CarRacingEnv:
+    return SPEC.scenario.make_deep_env(steps)
+
+
+def make_tutor() -> cr.CarTutor:
+    return SPEC.scenario.make_tutor(SPEC.tutor)
 
 
 def env_sps(make, steps: int, actions: np.ndarray) -> float:
@@ -39,7 +50,7 @@ def env_sps(make, steps: int, actions: np.ndarray) -> float:
 
 
 def train_sps(steps: int, fused: bool) -> float:
-    env = cr.make_env(1000)
+    env = make_env(1000)
     policy_kwargs = {
         "features_extractor_class": ThesisCNN,
         "features_extractor_kwargs": {"features_dim": 216},
@@ -50,7 +61,7 @@ def train_sps(steps: int, fused: bool) -> float:
     model = CTDQN(
         "CnnPolicy",
         env,
-        tutor=cr.CarTutor(),
+        tutor=make_tutor(),
         omega=0.05,
         learning_rate=1e-3,
         buffer_size=5000,
@@ -82,7 +93,7 @@ def main() -> None:
     makers = {
         "stock CarRacing-v3": lambda: CarRacing(continuous=False),
         "FastCarRacing": lambda: FastCarRacing(continuous=False),
-        "agent env (grey, stacked)": lambda: cr.make_env(10_000),
+        "agent env (grey, stacked)": lambda: make_env(10_000),
     }
     runs = {k: [] for k in makers}
     for _ in range(args.repeats):
@@ -94,13 +105,13 @@ def main() -> None:
         ratio = med[k] / med["stock CarRacing-v3"]
         print(f"  {k:28s} {med[k]:7.0f}   x{ratio:.2f} of stock")
 
-    env = cr.make_env(1000)
+    env = make_env(1000)
     obs, _ = env.reset(seed=1)
     frames = [obs]
     for _ in range(100):
         obs, *_ = env.step(cr.GAS)
         frames.append(obs)
-    tutor = cr.CarTutor()
+    tutor = make_tutor()
     t0 = time.perf_counter()
     for _ in range(3):
         for f in frames:

@@ -55,3 +55,29 @@ def imports_of(path: Path) -> set[str]:
             names.add(node.module)
             names |= {f"{node.module}.{a.name}" for a in node.names}
     return names
+
+
+def conf_tutor(name: str, **changes):
+    """The tutor ``conf/tutor/NAME.yaml`` builds (its keys changed by ``changes``): the values
+    are the yaml's, stated nowhere else."""
+    from ctrl_bench import compose
+    from ctrl_bench.tutors import TutorSpec
+
+    cfg = compose([f"tutor={name}", *(f"tutor.{k}={v}" for k, v in changes.items())], False)
+    return TutorSpec.from_config(cfg["tutor"]).build()
+
+
+def conf_env(name: str) -> dict:
+    """The ``env`` node of ``conf/env/NAME.yaml``, resolved."""
+    from ctrl_bench import compose
+
+    return compose([f"env={name}"], validate=False)["env"]
+
+
+def scenario(name: str, **env):
+    """The scenario ``conf/env/NAME.yaml`` builds, with ``env`` keys changed."""
+    from ctrl_bench import compose
+    from ctrl_bench.config import scenario as build
+
+    shown = {k: str(v).lower() if isinstance(v, bool) else v for k, v in env.items()}
+    return build(compose([f"env={name}", *(f"env.{k}={v}" for k, v in shown.items())], False))

@@ -4,6 +4,7 @@ fast render, the CNN, and resuming a session from its checkpoint."""
 import numpy as np
 import pytest
 import torch
+from conftest import conf_env, conf_tutor
 from gymnasium.envs.box2d.car_racing import CarRacing
 
 from ctrl_bench.agents.cnn import ThesisCNN
@@ -11,7 +12,8 @@ from ctrl_bench.scenarios import carracing as cr
 from ctrl_bench.scenarios.carracing_render import FastCarRacing
 
 GRASS, ROAD, WHITE = (102, 204, 102), (102, 102, 102), (255, 255, 255)
-TUTOR = cr.CarTutor()
+TUTOR = conf_tutor("carracing")  # the road follower as conf/tutor/carracing.yaml states it
+LAP = conf_env("carracing")["lap_fraction"]
 
 
 def frame(xl, xr, speed=0.0):
@@ -90,7 +92,7 @@ def test_tutor_reads_the_newest_frame_of_a_stacked_observation():
 
 
 def test_real_frames_follow_the_first_straight_and_turn_into_the_first_bend():
-    env = cr.make_env(200)
+    env = cr.make_env(200, LAP)
     obs, _ = env.reset(seed=1_000_000)
     thetas, actions = [], []
     for _ in range(130):
@@ -123,7 +125,7 @@ def test_fast_render_equals_stock_carracing_pixel_for_pixel():
 
 
 def test_env_stacks_grey_frames_and_ends_at_95_percent_of_the_track():
-    env = cr.make_env(50)
+    env = cr.make_env(50, LAP)
     obs, _ = env.reset(seed=3)
     assert obs.shape == (3, 94, 94) and obs.dtype == np.uint8
     assert env.observation_space.contains(obs)
@@ -137,7 +139,7 @@ def test_env_stacks_grey_frames_and_ends_at_95_percent_of_the_track():
 
 def test_episodes_depend_on_their_track_alone():
     # a fresh Box2D world per reset: track 7 replays identically after other episodes
-    env = cr.make_env(40)
+    env = cr.make_env(40, LAP)
     first = [env.reset(seed=7)[0]] + [env.step(cr.GAS)[0] for _ in range(30)]
     env.reset(seed=8)
     for _ in range(30):
@@ -148,7 +150,7 @@ def test_episodes_depend_on_their_track_alone():
 
 
 def test_thesis_cnn_shapes():
-    env = cr.make_env(10)
+    env = cr.make_env(10, LAP)
     net = ThesisCNN(env.observation_space, features_dim=216)
     conv = [m for m in net.cnn if isinstance(m, torch.nn.Conv2d)]
     assert [(c.out_channels, c.kernel_size, c.stride) for c in conv] == [

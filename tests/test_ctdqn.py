@@ -3,7 +3,7 @@ tutor, determinism."""
 
 import numpy as np
 import pytest
-from conftest import pendulum_scenario
+from conftest import conf_tutor, pendulum_scenario, scenario
 from gymnasium.utils.env_checker import check_env
 
 from ctrl_bench.agents.ctdqn import CTDQN, EpisodeRecorder
@@ -77,7 +77,7 @@ def test_a_tutor_is_required_for_omega_above_zero():
 
 
 def test_lunar_tutor_follows_the_thruster_mapping():
-    t = lunar.LunarTutor([[470, 474.7, 0, 0], [0, 0, 470, 474.7]])
+    t = conf_tutor("lunar")
     obs = lambda x, y, vx, vy: np.array([x, y, vx, vy, 0, 0, 0, 0], dtype=np.float32)  # noqa: E731
     # falling fast above the pad: v_y = -(470 y + 474.7 v_y) > 0 dominates -> main engine
     assert t(obs(0.0, 0.1, 0.0, -0.5)) == lunar.MAIN
@@ -98,7 +98,7 @@ def test_lunar_tutor_follows_the_thruster_mapping():
 
 @pytest.mark.parametrize("action,sign", [(lunar.PUSH_LEFT, -1), (lunar.PUSH_RIGHT, 1)])
 def test_side_engines_push_the_way_the_tutor_assumes(action, sign):
-    env = lunar.Lunar().make_deep_env(1000)
+    env = scenario("lunar").make_deep_env(1000)
     env.reset(seed=0)
     env.unwrapped.lander.linearVelocity = (0.0, 0.0)
     for leg in env.unwrapped.legs:
@@ -109,13 +109,13 @@ def test_side_engines_push_the_way_the_tutor_assumes(action, sign):
 
 
 def test_lunar_tutor_stabilises_its_own_model():
-    t = lunar.LunarTutor([[470, 474.7, 0, 0], [0, 0, 470, 474.7]])
+    t = conf_tutor("lunar")
     closed = t.A - t.B @ t.K  # chi_{k+1} = (A - B K) chi_k
     assert np.max(np.abs(np.linalg.eigvals(closed))) < 1
 
 
 def test_lunar_env_reports_goal_and_landing():
-    env = lunar.Lunar().make_deep_env(1000)
+    env = scenario("lunar").make_deep_env(1000)
     check_env(env.unwrapped, skip_render_check=True)
     env.reset(seed=0)
     done, info = False, {}

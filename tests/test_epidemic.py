@@ -4,8 +4,12 @@ hysteresis and minimum time, the Latin hypercube."""
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import conf_env, conf_tutor
 
 from ctrl_bench.scenarios import epidemic as ep
+
+ENV = conf_env("epidemic")  # the scenario's keys as conf/env/epidemic.yaml states them
+COST_TERMS = ENV["cost_terms"]
 
 
 @pytest.fixture(scope="module")
@@ -24,10 +28,9 @@ def test_the_data_are_the_twenty_regions_with_fluxes_that_leave_room_on_the_diag
 @pytest.mark.parametrize("tutor", ["regional", "national", "lockdown", "open"])
 def test_the_whole_population_is_conserved_every_day(data, tutor):
     p = ep.sample_parameters(data, "identified", samples=8, spread=0.2, seed=1)
-    make = getattr(ep, f"epidemic_{tutor}")
     x = ep.initial_state(data, p["I0"])
     total = ep.population_total(x)
-    ctl = make()
+    ctl = conf_tutor(f"epidemic_{tutor}")
     locked = np.broadcast_to(ctl.reset((8, 1) if ctl.national else (8, 20)), (8, 20))
     rho = np.where(locked, p["rho"], np.minimum(1, 3 * p["rho"]))
     for t in range(60):
@@ -83,7 +86,7 @@ def test_a_locked_down_regions_fluxes_are_cut_once():
 
 
 def test_the_bang_bang_rule_has_hysteresis_and_a_minimum_time():
-    ctl = ep.RegionalFeedback(c_max=0.2, c_min=0.05, min_days=3)
+    ctl = ep.RegionalFeedback(c_max=0.2, c_min=0.05, min_days=3, flux_factor=0.3)
     assert ctl.reset((1,)).tolist() == [True]  # every region starts locked down
     ratios = [0.01, 0.01, 0.01, 0.01, 0.10, 0.19, 0.20, 0.30, 0.04, 0.04, 0.04, 0.04]
     got = [bool(ctl(np.array([r]))[0]) for r in ratios]
@@ -91,12 +94,12 @@ def test_the_bang_bang_rule_has_hysteresis_and_a_minimum_time():
     # and 0.19 lie in the band; 0.20 reaches c_max on the reopening's third day, too soon; it
     # locks on the fourth (0.30); 0.04 cannot reopen it until that decision is 4 days old
     assert got == [True, True, True, False, False, False, False, True, True, True, True, False]
-    assert ep.RegionalFeedback(c_min=0.05)(np.array([0.05])).tolist() == [True]  # not below
+    assert ep.RegionalFeedback(0.2, 0.05, 7, 0.3)(np.array([0.05])).tolist() == [True]  # not below
 
 
 def test_the_national_rule_switches_every_region_together(data):
-    p = ep.sample_parameters(data, "identified", spread=0)
-    year = ep.simulate(data, p, ep.epidemic_national(), days=120)
+    p = ep.sample_parameters(data, "identified", samples=1, spread=0)
+    year = ep.simulate(data, p, conf_tutor("epidemic_national"), 120, COST_TERMS)
     # all regions locked down or open together: the cost is a whole number of national days
     days_locked = year.metrics["economic_cost_meur"].iloc[0] / data.cost.sum()
     assert days_locked == pytest.approx(round(days_locked), abs=1e-6)
@@ -116,13 +119,13 @@ def test_latin_hypercube_samples_stay_within_the_spread_and_hit_each_stratum_onc
     assert (p["rho"] == data.parameters["thesis"]["rho"]).all()  # rho is not sampled
     again = ep.sample_parameters(data, "thesis", samples=n, spread=spread, seed=3)
     assert all((again[k] == p[k]).all() for k in p)
-    nominal_only = ep.sample_parameters(data, "thesis", spread=0)
+    nominal_only = ep.sample_parameters(data, "thesis", samples=5, spread=0)
     assert nominal_only["alpha"].shape == (1, 20)
 
 
 def test_the_national_lockdown_costs_364_days_of_every_region(data):
-    p = ep.sample_parameters(data, "identified", spread=0)
-    year = ep.simulate(data, p, ep.epidemic_lockdown())
+    p = ep.sample_parameters(data, "identified", samples=1, spread=0)
+    year = ep.simulate(data, p, ep.epidemic_lockdown(), ENV["days"], COST_TERMS)
     # thesis Table 6.2: 610,480 +- 0 M euro, 364 steps of a 365-day run
     assert year.metrics["economic_cost_meur"].iloc[0] == pytest.approx(364 * data.cost.sum())
     assert round(year.metrics["economic_cost_meur"].iloc[0]) == 610480
@@ -151,7 +154,8 @@ def test_the_gymnasium_env_passes_the_checker():
 @pytest.mark.parametrize("national", [False, True])
 def test_the_tutor_driving_the_env_gives_the_vectorised_models_year(data, national):
     env = ep.ItalyEpidemicEnv(params="identified", days=200)
-    tutor = ep.ObservationFeedback(national=national)
+    rule = conf_tutor("epidemic_regional")  # the thesis's c_max, c_min, min_days
+    tutor = ep.ObservationFeedback(rule.c_max, rule.c_min, rule.min_days, national=national)
     obs, _ = env.reset(seed=0)
     tutor.reset()
     total_cost = 0.0
@@ -159,9 +163,9 @@ def test_the_tutor_driving_the_env_gives_the_vectorised_models_year(data, nation
     while not done:
         obs, _, _, done, info = env.step(tutor(obs))
         total_cost += info["cost"]
-    p = ep.sample_parameters(data, "identified", spread=0)
-    make = ep.epidemic_national if national else ep.epidemic_regional
-    year = ep.simulate(data, p, make(), days=200)
+    p = ep.sample_parameters(data, "identified", samples=1, spread=0)
+    make = "epidemic_national" if national else "epidemic_regional"
+    year = ep.simulate(data, p, conf_tutor(make), 200, COST_TERMS)
     for k in ep.COMPARTMENTS:
         np.testing.assert_allclose(env.x[k], year.last[k], rtol=1e-9, err_msg=k)
     assert total_cost == pytest.approx(year.metrics["economic_cost_meur"].iloc[0], rel=1e-12)
@@ -209,7 +213,8 @@ def test_env_epidemic_runs_from_the_command_line_and_builds_table_6_2(tmp_path):
     assert "610480" in text  # the thesis's lockdown cost beside ours
     # the sessions' share of the samples equals one run of all of them in one process
     p = ep.sample_parameters(ep.load_data(), "identified", samples=12, spread=0.2, seed=0)
-    whole = ep.simulate(ep.load_data(), p, ep.epidemic_regional(), days=40).metrics
+    whole = ep.simulate(ep.load_data(), p, conf_tutor("epidemic_regional"), 40, COST_TERMS)
+    whole = whole.metrics
     np.testing.assert_allclose(
         samples.sort_values("sample")["total_deaths"], whole["total_deaths"], rtol=1e-9
     )  # the CSV keeps 10 significant digits
@@ -248,3 +253,13 @@ def test_figures_6_3_and_6_4_are_drawn_from_the_runs(tmp_path):
         assert out.stat().st_size > 10_000
     with pytest.raises(plots.TableError, match="tutor national"):
         plots.render("6.3", tmp_path / "runs" / "epidemic_regional", tmp_path / "x.png")
+
+
+def test_the_gymnasium_envs_defaults_are_the_scenarios_yaml():
+    """gymnasium.make("ctrl_bench/ItalyEpidemic-v0") takes no config: its keyword defaults
+    are the gymnasium-facing copy of the yaml's values, and must say the same."""
+    import inspect
+
+    defaults = {k: v.default for k, v in inspect.signature(ep.ItalyEpidemicEnv).parameters.items()}
+    assert defaults["params"] == ENV["params"] and defaults["days"] == ENV["days"]
+    assert defaults["flux_factor"] == conf_tutor("epidemic_regional").flux_factor

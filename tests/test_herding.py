@@ -5,6 +5,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import scenario
 from gymnasium.utils.env_checker import check_env
 
 import ctrl_bench  # noqa: F401  (registers ctrl_bench/Herding-v0)
@@ -120,7 +121,7 @@ def test_tutor_stabilises_its_rough_model():
 
 
 def test_grid_states_and_actions_in_the_target_frame():
-    g = hd.HerdingGrid(rho_hat=1.0)
+    g = scenario("herding", **{"grid.rho_hat": 1.0}).grid
     assert (g.n_states, g.n_actions) == (1000, 200)
     # herder 0.55 m behind the target on the goal-target line, target at rest
     s = g.state([10.0, 0.0], [10.55, 0.0], [0.0, 0.0])

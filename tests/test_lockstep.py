@@ -5,6 +5,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from conftest import scenario
 
 from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
 from ctrl_bench.run.engines import lockstep as L
@@ -37,9 +38,8 @@ def _sb3_model(seed=0, scale=1.0):
     from stable_baselines3.common.logger import configure
 
     from ctrl_bench.agents.ctdqn import CTDQN
-    from ctrl_bench.scenarios import lunar
 
-    env = lunar.Lunar().make_deep_env(50)
+    env = scenario("lunar").make_deep_env(50)
     model = CTDQN("MlpPolicy", env, learning_starts=0, buffer_size=200, batch_size=16,
                   learning_rate=1e-3, gamma=0.99, train_freq=1, gradient_steps=1,
                   target_update_interval=2**62, policy_kwargs={"net_arch": [32, 32]},

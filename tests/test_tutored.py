@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import pendulum_scenario
+from conftest import conf_tutor, pendulum_scenario, scenario
 from stable_baselines3 import SAC
 
 from ctrl_bench import CTQRDQN, CTSAC, CTTD3, EpisodeRecorder, cli
@@ -134,7 +134,7 @@ def test_the_saturated_pendulum_tutor_stabilises_its_model_inside_the_torque_lim
 
 
 def test_the_throttle_tutor_stabilises_its_model_inside_the_throttle_box():
-    tutor = lunar.ThrottleTutor([[470.0, 474.7, 0, 0], [0, 0, 470.0, 474.7]])
+    tutor = conf_tutor("lunar_continuous")
     assert np.max(np.abs(np.linalg.eigvals(tutor.A - tutor.B @ tutor.K))) < 1
     rng = np.random.default_rng(1)
     for obs in rng.uniform(-2, 2, size=(500, 8)):
@@ -145,13 +145,13 @@ def test_the_throttle_tutor_stabilises_its_model_inside_the_throttle_box():
     assert main > 0 and lateral == 0
     main, lateral = tutor(np.array([1.0, 1.0, 0.5, 0.0, 0, 0, 0, 0], np.float32))
     assert lateral < -0.5 and main < 0  # high up, not falling: no main engine
-    env = lunar.Lunar(continuous=True).make_deep_env(50)
+    env = scenario("lunar_continuous").make_deep_env(50)
     assert env.action_space.contains(tutor(env.reset(seed=0)[0]))
 
 
 def test_the_heuristic_tutor_is_gymnasiums_controller():
     for continuous in (False, True):
-        env = lunar.Lunar(continuous=continuous).make_deep_env(1000)
+        env = scenario("lunar_continuous" if continuous else "lunar").make_deep_env(1000)
         tutor = lunar.HeuristicTutor(continuous=continuous)
         obs, _ = env.reset(seed=2)
         ret = 0.0

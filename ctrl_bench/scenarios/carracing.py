@@ -87,18 +87,20 @@ class CarTutor:
     :param max_speed_bar: the speed bar's height at the car's top speed, pixels
     :param edge_threshold: Roberts magnitude (grey in [0, 1]) that marks a road margin
     :param road_grey: the road's grey levels (grass is above 150), for the on-road test
+
+    The values are stated once, in ``conf/tutor/carracing.yaml`` (``tutor=carracing``).
     """
 
-    l_p: float = 10.0
-    dy: float = 2.0
-    acc_speed: float = 0.4
-    acc_angle: float = 15.0
-    brk_angle: float = 50.0
-    brk_speed: float = 0.2
-    creep_speed: float = 0.08
-    max_speed_bar: float = 5.0
-    edge_threshold: float = 0.1
-    road_grey: tuple[float, float] = (80.0, 135.0)
+    l_p: float
+    dy: float
+    acc_speed: float
+    acc_angle: float
+    brk_angle: float
+    brk_speed: float
+    creep_speed: float
+    max_speed_bar: float
+    edge_threshold: float
+    road_grey: tuple[float, float]
 
     def frame(self, obs: np.ndarray) -> np.ndarray:
         """The grey 94 x 94 frame the tutor reads: the newest of a stacked observation, or an
@@ -237,7 +239,7 @@ class CarRacingEnv(ReplayableReset, gym.Wrapper):
     :param lap_fraction: the share of the track's tiles that ends an episode
     """
 
-    def __init__(self, steps: int, lap_fraction: float = 0.95):
+    def __init__(self, steps: int, lap_fraction: float):
         from ctrl_bench.scenarios.carracing_render import FastCarRacing
 
         base = FastCarRacing(continuous=False)
@@ -263,7 +265,7 @@ class CarRacingEnv(ReplayableReset, gym.Wrapper):
         return self._stack.copy(), r, terminated, truncated, info
 
 
-def make_env(steps: int, lap_fraction: float = 0.95) -> CarRacingEnv:
+def make_env(steps: int, lap_fraction: float) -> CarRacingEnv:
     """CarRacing-v3 (discrete) as the agent sees it: stacked grey frames, the thesis's ends."""
     return CarRacingEnv(steps, lap_fraction)
 
@@ -276,12 +278,14 @@ class CarRacingScenario(Scenario):
     :param eval_seed: the first evaluation track's seed; tracks are eval_seed, eval_seed + 1, ...
     :param eval_steps: step limit of an evaluation episode
     :param lap_fraction: an episode ends once this fraction of the tiles is visited
+
+    The values are stated once, in ``conf/env/carracing.yaml``.
     """
 
-    eval_tracks: int = 30
-    eval_seed: int = 1_000_000
-    eval_steps: int = 1000
-    lap_fraction: float = 0.95
+    eval_tracks: int
+    eval_seed: int
+    eval_steps: int
+    lap_fraction: float
 
     @property
     def deep(self) -> bool:

@@ -100,9 +100,7 @@ def load_data() -> Data:
 # --- parameters: nominal, or a Latin hypercube per region (Appendix A.2) ----------------------
 
 
-def sample_parameters(
-    data: Data, params: str = "thesis", samples: int = 10_000, spread: float = 0.2, seed: int = 0
-) -> dict:
+def sample_parameters(data: Data, params: str, samples: int, spread: float, seed: int = 0) -> dict:
     """Arrays (samples, M) of rho and the six rates, and I0: each region's own Latin hypercube
     over (alpha, psi, kappa_H, kappa_Q, eta_Q, eta_H, I0), each uniform within +-spread of its
     nominal value; ``spread=0`` gives the nominal values, one sample.
@@ -231,16 +229,16 @@ class RegionalFeedback:
     a new run. The ratio of the national rule is sum(0.1 H) / sum(T^H), which the caller
     passes as ``icu`` and ``beds`` to :meth:`national_ratio`.
 
-    :param c_max: the ICU ratio that locks a region down (0.20)
-    :param c_min: the ratio below which it reopens (0.05 in the thesis's text)
-    :param min_days: days a decision is kept before it may be reversed (7)
+    :param c_max: the ICU ratio that locks a region down
+    :param c_min: the ratio below which it reopens
+    :param min_days: days a decision is kept before it may be reversed
     :param flux_factor: the fluxes into and out of a locked-down region are multiplied by this
     :param national: one decision for all regions, on the national ratio
     """
 
     cuts_fluxes = True
 
-    def __init__(self, c_max=0.20, c_min=0.05, min_days=7, flux_factor=0.3, national=False):
+    def __init__(self, c_max, c_min, min_days, flux_factor, national=False):
         c_max, c_min, min_days = float(c_max), float(c_min), int(min_days)
         if not 0.0 <= c_min <= c_max:
             raise ValueError(f"need 0 <= c_min <= c_max, got c_min={c_min}, c_max={c_max}")
@@ -289,12 +287,12 @@ class Always:
         return np.full(np.shape(ratio), self.value)
 
 
-def epidemic_regional(c_max=0.20, c_min=0.05, min_days=7, flux_factor=0.3) -> RegionalFeedback:
+def epidemic_regional(c_max, c_min, min_days, flux_factor) -> RegionalFeedback:
     """The regional feedback (6.11), each region on its own ICU ratio."""
     return RegionalFeedback(c_max, c_min, min_days, flux_factor, national=False)
 
 
-def epidemic_national(c_max=0.20, c_min=0.05, min_days=7, flux_factor=0.3) -> RegionalFeedback:
+def epidemic_national(c_max, c_min, min_days, flux_factor) -> RegionalFeedback:
     """The same rule on the national ICU ratio: all regions switch together."""
     return RegionalFeedback(c_max, c_min, min_days, flux_factor, national=True)
 
@@ -381,7 +379,7 @@ class Table62:
         )
 
 
-def simulate(data: Data, p: dict, tutor, days: int = 365, cost_terms: int = 1) -> Year:
+def simulate(data: Data, p: dict, tutor, days: int, cost_terms: int) -> Year:
     """Run the model ``days`` days (days - 1 steps) under ``tutor``'s decisions.
 
     Timing: on day t, rho follows the decisions in force (every region locked down on day 0),
@@ -485,7 +483,7 @@ class ItalyEpidemicEnv(gym.Env):
         if params not in PARAMETER_SETS:
             raise ValueError(f"params={params!r}: one of {sorted(PARAMETER_SETS)}")
         self.data = load_data()
-        self.p = sample_parameters(self.data, params, spread=0)
+        self.p = sample_parameters(self.data, params, samples=1, spread=0)
         self.days, self.cost_weight = int(days), float(cost_weight)
         self.flux_factor = float(flux_factor)
         M = self.data.M
@@ -532,11 +530,14 @@ class ObservationFeedback:
     observation: reads the ICU ratios (column 4), returns the MultiBinary action. Call
     :meth:`reset` at each episode's start (the rule has memory: the days a decision is kept).
 
+    :param c_max, c_min, min_days: as :class:`RegionalFeedback`'s (``conf/tutor/
+        epidemic_regional.yaml`` has the thesis's)
     :param national: decide on the national ratio (the env's beds weigh the regions)
     """
 
-    def __init__(self, c_max=0.20, c_min=0.05, min_days=7, national=False):
-        self.rule = RegionalFeedback(c_max, c_min, min_days, national=national)
+    def __init__(self, c_max, c_min, min_days, national=False):
+        # the env cuts the fluxes itself (its flux_factor): the rule's factor is not read here
+        self.rule = RegionalFeedback(c_max, c_min, min_days, 1.0, national=national)
         self.beds = load_data().icu_beds
         self.reset()
 
@@ -570,13 +571,15 @@ class Epidemic(Scenario):
     :param samples: Monte Carlo samples (10,000)
     :param spread: each sampled parameter within +-spread of nominal; 0: the nominal ones only
     :param cost_terms: 1: the daily lockdown cost; 2: with the authors' second term
+
+    The values are stated once, in ``conf/env/epidemic.yaml``.
     """
 
-    days: int = 365
-    params: str = "identified"
-    samples: int = 10_000
-    spread: float = 0.2
-    cost_terms: int = 1
+    days: int
+    params: str
+    samples: int
+    spread: float
+    cost_terms: int
 
     episodic = False
 

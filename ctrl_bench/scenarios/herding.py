@@ -250,16 +250,19 @@ class HerdingGrid:
     :param n_speed: target-speed bins over [0, v_t_max]
     :param n_action_speeds: herder speeds v_h_max / n ... v_h_max (step v_h_max / 10 in 3.4)
     :param n_headings: herder headings (step 2 pi / 20 in 3.4)
+    :param v_h_max: the herder's top speed, the largest action speed
+
+    The values are stated once, in ``conf/env/herding.yaml`` (``env.grid`` and the speed caps).
     """
 
-    rho_hat: float = 3.0
-    n_dist: int = 10
-    n_angle: int = 10
-    n_speed: int = 10
-    v_t_max: float = 9.0
-    n_action_speeds: int = 10
-    n_headings: int = 20
-    v_h_max: float = 14.0
+    rho_hat: float
+    n_dist: int
+    n_angle: int
+    n_speed: int
+    v_t_max: float
+    n_action_speeds: int
+    n_headings: int
+    v_h_max: float
 
     @property
     def n_states(self) -> int:

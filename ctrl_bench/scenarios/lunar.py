@@ -22,7 +22,6 @@ from ctrl_bench.scenarios.base import GoalReturn, Scenario, TutorSpec
 # LunarLander-v3's actions. Its "left orientation engine" (1) pushes the lander towards -x and
 # its "right orientation engine" (3) towards +x (checked in the tests).
 NOOP, PUSH_LEFT, MAIN, PUSH_RIGHT = 0, 1, 2, 3
-GOAL_RETURN = 200.0
 
 
 class LunarTutor:
@@ -41,7 +40,7 @@ class LunarTutor:
     :param m: mass of the model
     """
 
-    def __init__(self, K, T: float = 0.02, m: float = 10.0):
+    def __init__(self, K, T: float, m: float):
         self.K = np.asarray(K, dtype=np.float64)
         if self.K.shape != (2, 4):
             raise ValueError(f"lunar tutor gain K must be 2 x 4, got shape {self.K.shape}")
@@ -130,8 +129,8 @@ class Lunar(Scenario):
         the 4 discrete actions
     """
 
-    goal_return: float = GOAL_RETURN
-    continuous: bool = False
+    goal_return: float
+    continuous: bool = False  # the yaml of the continuous variant sets it
 
     @property
     def deep(self) -> bool:
@@ -216,7 +215,7 @@ class LunarEnv(ReplayableReset, GoalReturn):
     :param continuous: gymnasium's ``Box(-1, 1, (2,))`` throttles (main, lateral) instead
     """
 
-    def __init__(self, steps: int, goal_return: float = GOAL_RETURN, continuous: bool = False):
+    def __init__(self, steps: int, goal_return: float, continuous: bool = False):
         env = gym.make("LunarLander-v3", max_episode_steps=steps, continuous=bool(continuous))
         super().__init__(env, float(goal_return))
 

@@ -29,8 +29,11 @@ def fig_5_9(runs, ax, velocities=((-2.0, 0.0), (-1.0, -1.0), (0.0, -2.0), (1.0, 
     fig.set_size_inches(11, 4)
     ax.remove()
     ax_xy, ax_v = fig.subplots(1, 2)
-    tutor = lunar.LunarTutor([[470, 474.7, 0, 0], [0, 0, 470, 474.7]])
-    env = lunar.Lunar().make_deep_env(1000)
+    from ctrl_bench import build_spec, compose
+
+    spec = build_spec(compose(["env=lunar", "algo=tutor", "tutor=lunar"]))  # as conf/ states them
+    tutor = spec.scenario.make_tutor(spec.tutor)
+    env = spec.scenario.make_deep_env(spec.steps)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, v0 in enumerate(velocities):
         for policy, style in ((tutor, "-"), (lambda obs: lunar.NOOP, ":")):

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ctrl_bench import calibrate
 from ctrl_bench.results import TableError
-from ctrl_bench.studies.base import Found, Options, Study
+from ctrl_bench.studies.base import Options, Study
 
 SCREENING, CANDIDATES = "screening.csv", "candidates.csv"
 PROJECT = Path(__file__).resolve().parents[2]  # a grid named relative to the project's root
@@ -55,7 +55,9 @@ def find_calibrations(root: Path) -> list[Calibration]:
             raise TableError(f"{record}: cannot read the grid it names") from None
         cand = folder / CANDIDATES
         out.append(
-            Calibration(folder, grid, _grid_file(grid, folder), csv, cand if cand.exists() else None)
+            Calibration(
+                folder, grid, _grid_file(grid, folder), csv, cand if cand.exists() else None
+            )
         )
     return out
 
@@ -63,7 +65,9 @@ def find_calibrations(root: Path) -> list[Calibration]:
 def _table(found: list[Calibration], root: Path, options: Options):
     if len(found) != 1:
         where = ", ".join(str(c.path) for c in found)
-        raise TableError(f"{root}: {len(found)} calibration folders ({where}); name one with --runs")
+        raise TableError(
+            f"{root}: {len(found)} calibration folders ({where}); name one with --runs"
+        )
     c = found[0]
     try:
         return calibrate.study_table(c.grid_file, c.screening, c.candidates, shown=c.grid)
