@@ -25,11 +25,20 @@ from ctrl_bench.studies.base import Figure, Found
 WINDOW = 100  # moving average over the last 100 episodes (trailing window), as in the captions
 BANDS = ("std", "ci")
 BAND_TITLES = {"std": "mean ± std", "ci": "mean and 95% bootstrap CI"}
+LEGENDS = ("inside", "beside")  # where draw puts the axes' legends (see draw)
 CI_LEVEL = 0.95
 CI_RESAMPLES = 2000
 CI_SEED = 0  # every curve's resamples start from this seed: its band is the same whatever
 # other curves share the figure, and the figure is the same from one call to the next
 CI_CHUNK = 1 << 21  # at most this many bootstrap means (episodes x resamples) at once: 16 MiB
+
+
+def smoothing_text(window: int) -> str:
+    """How a learning curve of ``window`` is smoothed, in a figure's title: "moving average
+    of N episodes", or "no moving average" (each episode's own value) for a window of 1."""
+    if window == 1:
+        return "no moving average"
+    return f"moving average of {window} episodes"
 
 
 def _check_band(band):
@@ -160,8 +169,7 @@ def per_episode(
     ax.set_xlabel("episode")
     ax.set_ylabel(ylabel)
     ax.set_title(
-        f"Figure {figure}: {title}\n"
-        f"moving average of {window} episodes, {BAND_TITLES[band]} across sessions",
+        f"Figure {figure}: {title}\n{smoothing_text(window)}, {BAND_TITLES[band]} across sessions",
         fontsize=10,
     )
     ax.legend()
@@ -175,9 +183,20 @@ def band_figures() -> list[str]:
     return [k for k, f in registry.figures().items() if f.band]
 
 
-def draw(figure: Figure | str, found: Found, band: str = "std"):
+def _legends_beside(fig) -> None:
+    """Move every axes' legend off its curves: beside the axes, on the right, its top at the
+    axes' top (the figure's size kept: ``tight_layout`` narrows the axes to make room)."""
+    for ax in fig.axes:
+        leg = ax.get_legend()
+        if leg is not None:
+            leg.set_loc("upper left")
+            leg.set_bbox_to_anchor((1.02, 1.0), transform=ax.transAxes)
+
+
+def draw(figure: Figure | str, found: Found, band: str = "std", legend: str = "inside"):
     """The matplotlib figure of a declared figure, drawn from the runs in ``found`` (the kind
-    it reads); the caller saves and closes it.
+    it reads); the caller saves and closes it. ``legend="beside"`` moves the legends the
+    figure draws off its axes, to their right (``inside``: where the figure puts them).
 
     :raises TableError: the band does not apply to it, or its runs are not there (the message
         names the folder)
@@ -188,6 +207,8 @@ def draw(figure: Figure | str, found: Found, band: str = "std"):
     import matplotlib.pyplot as plt
 
     _check_band(band)
+    if legend not in LEGENDS:
+        raise TableError(f"legend={legend!r}: one of {', '.join(LEGENDS)}")
     decl = registry.figure(figure) if isinstance(figure, str) else figure
     if band != "std" and not decl.band:
         raise TableError(
@@ -212,6 +233,8 @@ def draw(figure: Figure | str, found: Found, band: str = "std"):
         raise TableError(f"{found.root}: {e}") from None
     if not decl.whole and decl.reads != "nothing":
         ax.grid(alpha=0.3)
+    if legend == "beside":
+        _legends_beside(fig)
     if decl.rect is None:
         fig.tight_layout()
     else:
@@ -238,11 +261,12 @@ def render(figure: str, root: Path, output: Path | None = None, band: str = "std
     return output
 
 
-def png(figure: Figure, found: Found, band: str = "std") -> bytes:
-    """A declared figure drawn from the runs in ``found``, as PNG bytes."""
+def png(figure: Figure, found: Found, band: str = "std", legend: str = "inside") -> bytes:
+    """A declared figure drawn from the runs in ``found``, as PNG bytes (``legend``: as in
+    :func:`draw`)."""
     import matplotlib.pyplot as plt
 
-    fig = draw(figure, found, band)
+    fig = draw(figure, found, band, legend)
     buf = io.BytesIO()
     try:
         fig.savefig(buf, format="png", dpi=figure.dpi)

@@ -16,6 +16,7 @@ given and the runs' own). :func:`write` writes it atomically.
 from __future__ import annotations
 
 import base64
+import dataclasses
 import html
 import json
 import re
@@ -24,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ctrl_bench import __version__, plots
+from ctrl_bench.agents import catalog
 from ctrl_bench.io import atomic_write
 from ctrl_bench.results import (
     Run,
@@ -125,8 +127,12 @@ def _add_figures(
             continue
         if drawn is not None:
             drawn.add(fig.key)
+        # the study table of any env's figure: its legend beside the axes, off the curves (the
+        # thesis's figures are drawn as they are under results/, their legends inside)
+        legend = "beside" if study.leftover else "inside"
         try:
-            section.figures.append((fig.caption or f"Figure {fig.key}", plots.png(fig, found)))
+            png = plots.png(fig, found, legend=legend)
+            section.figures.append((fig.caption or f"Figure {fig.key}", png))
         except TableError as e:
             section.notes.append(f"Figure {fig.key} not drawn: {e}")
 
@@ -199,6 +205,31 @@ def _png_width(data: bytes) -> int:
     return int.from_bytes(data[16:20], "big")
 
 
+# what a metric's name means, on the page only: a tooltip on its column header and a line
+# under each table that shows it (the Markdown, LaTeX and CSV tables are unchanged)
+GLOSSARY = {
+    "J^pi_g": "the return of the greedy policy evaluated after training (a rollout of the "
+    "learned policy with no exploratory and no tutor action): the control metric",
+}
+
+
+def _explained_html(table: structured.Table) -> str:
+    """A shown table as HTML, each header cell of a :data:`GLOSSARY` metric with its meaning
+    as a tooltip (``title``), and a line under the table for each such metric it shows (in
+    its header or its cells)."""
+    texts = {c.text for row in (table.header, *table.rows) for c in row}
+    used = [m for m in GLOSSARY if any(t == m or t.startswith(f"{m} ") for t in texts)]
+    if used:
+        lines = tuple(f"{m}: {GLOSSARY[m]}." for m in used)
+        table = dataclasses.replace(table, notes=(*table.notes, *lines))
+    out = structured.html(table, wrap="scroll")
+    for m in used:
+        pattern = rf'<th( class="thesis")?>({re.escape(_esc(m))}(?: [^<]*)?)</th>'
+        title = f' title="{_esc(f"{m}: {GLOSSARY[m]}")}">'
+        out = re.sub(pattern, lambda g, t=title: f"<th{g[1] or ''}{t}{g[2]}</th>", out)
+    return out
+
+
 def _section_html(s: Section) -> str:
     parts = [f'<section id="{_anchor(s.key)}">', f"<h2>{_esc(s.title)}</h2>"]
     if s.error is not None:
@@ -206,7 +237,7 @@ def _section_html(s: Section) -> str:
         return "\n".join([*parts, "</section>"])
     if s.table.intro:
         parts.append(f"<p>{_esc(s.table.intro)}</p>")
-    parts += [structured.html(t, wrap="scroll") for t in s.table.tables]
+    parts += [_explained_html(t) for t in s.table.tables]
     tidy = s.table.tidy
     parts += [
         "<details>",
@@ -236,6 +267,11 @@ def _value(v) -> str:
 NOT_COMPARED = ("out",)  # where a run was written, not what it ran
 
 
+# read only by an algorithm with a tutor: the tutor's keys and epsilon^c of its policy (5.2)
+TUTOR_KEYS = ("tutor", "algo.epsilon_c")
+OMEGA = "omega"  # read only by an algorithm whose rows differ by it (pCTQL, CT-DQN, ...)
+
+
 def config_changes(a: dict, b: dict) -> list[tuple[str, str, str]]:
     """Every key (dotted, sorted) whose value differs between two configs, but ``out``, with
     both values (``absent`` where a config lacks it)."""
@@ -243,11 +279,60 @@ def config_changes(a: dict, b: dict) -> list[tuple[str, str, str]]:
     return [(key, _value(va), _value(vb)) for key, va, vb in found]
 
 
-def _changes_html(changes, against: str) -> str:
+def _under(key: str, node: str) -> bool:
+    return key == node or key.startswith(f"{node}.")
+
+
+def reads(config: dict, key: str) -> bool:
+    """Whether the algorithm of a run of ``config`` reads the dotted ``key`` (as far as its
+    declaration, :class:`ctrl_bench.agents.base.Algorithm`, says): ``algo.*`` only where the
+    config's own ``algo`` node has it; the ``tutor.*`` keys and ``algo.epsilon_c`` only where
+    the algorithm is tutored (a user's class: with omega > 0); ``omega`` only where its rows
+    differ by omega; every other key (``env.*``, ``sessions``, ...) always. An algorithm with
+    no declaration found reads every key."""
+    decl = catalog.of_config(config)
+    if decl is None:
+        return True
+    if key == OMEGA:
+        return decl.omega_rows
+    if any(_under(key, k) for k in TUTOR_KEYS):
+        omega = config.get(OMEGA)
+        user = decl.family == "deep" and decl.model is None
+        tutored = decl.tutored or (user and isinstance(omega, int | float) and omega > 0)
+        if not tutored:
+            return False
+    if _under(key, "algo"):
+        node = config.get("algo")
+        for part in key.split(".")[1:]:
+            if not isinstance(node, dict) or part not in node:
+                return False
+            node = node[part]
+    return True
+
+
+def row_changes(a: dict, b: dict) -> tuple[list[tuple[str, str, str]], int]:
+    """:func:`config_changes` from ``a`` to ``b`` in the keys the algorithm of ``b`` reads
+    (:func:`reads`), and how many other keys differ."""
+    changes = config_changes(a, b)
+    shown = [c for c in changes if reads(b, c[0])]
+    return shown, len(changes) - len(shown)
+
+
+def _changes_html(changes, against: str, unread: int = 0) -> str:
+    """The line of a row's (or run's) config changes; ``unread``: how many keys also differ
+    that its algorithm does not read (counted, not listed)."""
+    rest = ""
+    if unread:
+        keys = f"{unread} other key{'s' * (unread > 1)} differ{'s' * (unread == 1)}"
+        rest = f"; {keys}, which this row's algorithm does not read"
     if not changes:
-        return f'<p class="diff">Config: the same as {_esc(against)} (but <code>out</code>).</p>'
+        what = " in what this row's algorithm reads" if unread else ""
+        return (
+            f'<p class="diff">Config: the same as {_esc(against)}{what} (but <code>out</code>)'
+            f"{rest}.</p>"
+        )
     text = "; ".join(f"<code>{_esc(k)}</code>: {_esc(a)} → {_esc(b)}" for k, a, b in changes)
-    return f'<p class="diff">Config differs from {_esc(against)} in: {text}.</p>'
+    return f'<p class="diff">Config differs from {_esc(against)} in: {text}{rest}.</p>'
 
 
 def provenance(path: Path) -> dict | str:
@@ -348,7 +433,15 @@ def _runs_html(root: Path, entries: list[_Entry]) -> str:
     groups: dict = {}
     for e in entries:
         groups.setdefault(_group_key(e.config), {}).setdefault(_row_of(e.config), []).append(e)
-    parts = ['<section id="runs">', "<h2>Runs: provenance and config per row</h2>"]
+    parts = [
+        '<section id="runs">',
+        "<h2>Runs: provenance and config per row</h2>",
+        "<p>Each row's config is compared with the first row's of its env, and each run's with "
+        "its row's first run, in the keys the row's algorithm reads: its own <code>algo.*</code> "
+        "keys, <code>tutor.*</code> and <code>algo.epsilon_c</code> where it has a tutor, "
+        "<code>omega</code> where its rows differ by omega, and every other key; the keys it "
+        "does not read are counted, not listed.</p>",
+    ]
     for gkey in sorted(groups, key=lambda k: (k[0] or "", k[1])):
         rows = groups[gkey]
         parts.append(f"<h3>{_esc(gkey[1])}</h3>")
@@ -367,15 +460,15 @@ def _runs_html(root: Path, entries: list[_Entry]) -> str:
                     "with it.</p>"
                 )
             else:
-                parts.append(_changes_html(config_changes(first.config, es[0].config), first_label))
+                changes, unread = row_changes(first.config, es[0].config)
+                parts.append(_changes_html(changes, first_label, unread))
             for e in es:
                 rel = e.path.relative_to(root).as_posix() if e.path != root else "."
                 parts.append('<div class="run">')
                 parts.append(f"<p><code>{_esc(rel)}</code>: {_sessions_text(e.sessions)}</p>")
                 if e is not es[0]:
-                    parts.append(
-                        _changes_html(config_changes(es[0].config, e.config), "the row's first run")
-                    )
+                    changes, unread = row_changes(es[0].config, e.config)
+                    parts.append(_changes_html(changes, "the row's first run", unread))
                 parts.append(_provenance_html(e.path))
                 parts.append(
                     f"<details><summary>config.yaml</summary><pre>{_esc(_config_text(e.path))}"

@@ -255,3 +255,143 @@ def test_cli_writes_the_page(study, capsys):
     path = study / "report.html"
     assert capsys.readouterr().out.strip() == str(path)
     assert path.read_text(encoding="utf-8") == report.build(study)  # the page is no run
+
+
+# --- what the page shows beyond the tables' own renderings ------------------------------------
+
+CONFIGS = {
+    "ql": {"algo": {"name": "ql", "alpha": 0.8, "epsilon_c": 0.05}, "tutor": {"name": "pp"}},
+    "ctql": {"algo": {"name": "ctql", "alpha": 0.8, "epsilon_c": 0.05}, "tutor": {"name": "pp"}},
+    "pctql": {"algo": {"name": "pctql", "epsilon_c": 0.05}, "tutor": {"name": "pp"}},
+    "mpql": {"algo": {"name": "mpql", "d_bar": 0.3, "epsilon_c": 0.0}},
+    "dqn": {"algo": {"name": "dqn", "epsilon": 0.02}},
+    "ctdqn": {"algo": {"name": "ctdqn", "epsilon": 0.02}, "tutor": {"name": "lqr"}},
+    "sb3": {"algo": {"name": "sb3", "class": "sb3_contrib:TQC"}, "tutor": {"name": "lqr"}},
+    "mine": {"algo": {"name": "mine", "_target_": "no.such.Declaration"}},
+}
+
+
+def _config(name, omega=0.01):
+    return {"env": {"name": "pendulum", "x_max": 8.0}, **CONFIGS[name], "omega": omega, "seed": 0}
+
+
+@pytest.mark.parametrize(
+    "name, key, read",
+    [
+        ("ql", "algo.alpha", True),  # its own algo node's keys
+        ("ql", "algo.d_bar", False),  # not in its algo node: another algorithm's
+        ("ql", "algo.epsilon_c", False),  # the tutor policy's (5.2): tutored algorithms only
+        ("ql", "tutor.name", False),
+        ("ql", "omega", False),
+        ("ql", "env.x_max", True),  # every other key
+        ("ql", "seed", True),
+        ("ctql", "algo.epsilon_c", True),
+        ("ctql", "tutor.name", True),
+        ("ctql", "omega", False),  # CTQL's rows do not differ by omega
+        ("pctql", "omega", True),
+        ("pctql", "algo.alpha", False),
+        ("mpql", "algo.d_bar", True),
+        ("mpql", "algo.epsilon_c", False),
+        ("dqn", "omega", False),
+        ("dqn", "tutor.name", False),
+        ("ctdqn", "omega", True),
+        ("ctdqn", "tutor.name", True),
+        ("sb3", "omega", True),
+        ("sb3", "tutor.name", True),  # a user's class with omega > 0 is tutored
+        ("mine", "tutor.name", True),  # no declaration found: every key
+        ("mine", "algo.anything", True),
+    ],
+)
+def test_a_row_is_compared_in_the_keys_its_algorithm_reads(name, key, read):
+    assert report.reads(_config(name), key) is read
+
+
+def test_a_user_class_without_omega_reads_no_tutor():
+    assert not report.reads(_config("sb3", omega=0.0), "tutor.name")
+
+
+def test_row_changes_leave_out_and_count_what_the_row_does_not_read():
+    changes, unread = report.row_changes(_config("mpql"), _config("ql"))
+    assert changes == [
+        ("algo.alpha", "absent", "0.8"),
+        ("algo.name", '"mpql"', '"ql"'),
+    ]
+    assert unread == 3  # algo.d_bar (absent from QL's node), algo.epsilon_c, tutor.name
+    changes, unread = report.row_changes(_config("ql"), _config("ctql", omega=0.05))
+    assert [k for k, _, _ in changes] == ["algo.name"] and unread == 1  # omega
+    line = report._changes_html(changes, "QL", unread)
+    assert "1 other key differs, which this row's algorithm does not read" in line
+    line = report._changes_html([], "QL", 2)
+    assert "the same as QL in what this row's algorithm reads" in line
+    assert "2 other keys differ" in line
+    assert "which" not in report._changes_html([], "QL", 0)
+
+
+def test_the_page_lists_only_the_keys_a_row_reads(study):
+    d = study / "gym" / "qr"
+    _gym_run(study / "gym", "qr", "qrdqn", [5.0, 6.0, 7.0], omega=0.1)
+    cfg = yaml.safe_load((d / "config.yaml").read_text())
+    cfg["tutor"] = {"name": "lqr"}  # QR-DQN reads neither its tutor nor omega
+    (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    words = "".join(Page(report.build(study)).text)
+    assert (
+        'Config differs from DQN in: algo.name: "dqn" → "qrdqn"; 2 other keys differ, which '
+        "this row's algorithm does not read." in words
+    )
+    assert 'algo.name: "dqn" → "ctdqn"; omega: null → 0.05.' in words  # CT-DQN reads omega
+
+
+def test_the_greedy_return_is_explained_on_the_page_only(study):
+    text = report.build(study)
+    gloss = report.GLOSSARY["J^pi_g"]
+    title = f'title="J^pi_g: {gloss}"'
+    assert f"<th {title}>J^pi_g</th>" in text  # Table 5.3's header, the study's
+    assert f'<th class="thesis" {title}>J^pi_g (thesis)</th>' in text
+    # a line under each table that shows it: Table 5.3 and its intervals, the study's two
+    assert text.count(f'<p class="caption">J^pi_g: {gloss}.</p>') == 4
+    assert gloss not in tables.render("5.3", study, fmt="md")  # the Markdown is unchanged
+    assert gloss not in generic_studies.render_study(study / "gym")
+
+
+def test_a_window_of_one_episode_is_no_moving_average(study):
+    from ctrl_bench import plots
+
+    assert plots.smoothing_text(1) == "no moving average"
+    assert plots.smoothing_text(100) == "moving average of 100 episodes"
+    import matplotlib.pyplot as plt
+
+    runs = report.load_study(study / "gym")[0]
+    fig, ax = plt.subplots()
+    try:
+        generic_studies.fig_study(runs, ax)  # E = 20 episodes: a window of max(1, 20 // 20)
+        title = ax.get_title()
+    finally:
+        plt.close(fig)
+    assert "no moving average, mean ± std across sessions" in title
+    assert "1 episodes" not in title and "trailing" not in title
+
+
+@pytest.mark.parametrize("legend", ["inside", "beside"])
+def test_the_study_figure_legend_beside_the_curves_on_the_page(study, legend):
+    import matplotlib.pyplot as plt
+
+    from ctrl_bench import plots
+    from ctrl_bench.studies import registry
+    from ctrl_bench.studies.base import Found
+
+    fig = plots.draw(registry.figure("study"), Found(study / "gym"), legend=legend)
+    try:
+        fig.canvas.draw()
+        (ax,) = fig.axes
+        box = ax.get_legend().get_window_extent()
+        axes, page = ax.get_window_extent(), fig.bbox
+        size = tuple(fig.get_size_inches())
+    finally:
+        plt.close(fig)
+    assert size == registry.figure("study").size  # the figure's size kept
+    if legend == "inside":  # `ctrl-bench plot study` (committed under results/beyond/)
+        assert axes.x0 <= box.x0 and box.x1 <= axes.x1
+    else:  # off the axes, to their right, and inside the figure (not cut off)
+        assert box.x0 > axes.x1 and box.x1 <= page.x1 and box.y1 <= page.y1
+    with pytest.raises(TableError, match="legend='below'"):
+        plots.draw(registry.figure("study"), Found(study / "gym"), legend="below")

@@ -152,8 +152,8 @@ def render_study(
 
 def study_axes(runs, rows: list[str], title: str, ax, band: str = "std") -> None:
     """Return per episode of each row (labels ``rows``, in that order) of a study of any env:
-    per session a trailing moving average over max(1, E // 20) episodes, then mean and the
-    band across sessions (the sessions of pooled runs kept apart)."""
+    per session a trailing moving average over max(1, E // 20) episodes (none where that is
+    1), then mean and the band across sessions (the sessions of pooled runs kept apart)."""
     groups: dict = {}
     for run in runs:
         groups.setdefault(row_label(row_key(run.config)), []).append(run)
@@ -170,9 +170,9 @@ def study_axes(runs, rows: list[str], title: str, ax, band: str = "std") -> None
                                        window, band), 1.0, label, band)  # fmt: skip
     ax.set_xlabel("episode")
     ax.set_ylabel("J_e (return per episode)")
+    smoothing = plots.smoothing_text(window) + " (trailing)" * (window > 1)
     ax.set_title(
-        f"{title}: return per episode\nmoving average of {window} episodes (trailing), "
-        f"{plots.BAND_TITLES[band]} across sessions",
+        f"{title}: return per episode\n{smoothing}, {plots.BAND_TITLES[band]} across sessions",
         fontsize=10,
     )
     ax.legend(fontsize=8)
