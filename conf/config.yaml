@@ -21,6 +21,7 @@ jobs: null         # session processes in parallel; null = one per core (1 under
 session: null      # run only this session index of the S (same seed as in the full run); null = all
 checkpoint_every: ${oc.select:env.checkpoint_every,0}  # deep agents: save the session every this many episodes, resume from it (0: off)
 fresh: false       # true: discard what the run directory holds; false: resume it (same config only)
+save_model: true   # keep each session's trained agent in sessions/ (agent_NNNN.zip: stable-baselines3's; .npz: a Q-table); ctrl-bench eval reads them
 out: runs/${now:%Y-%m-%d_%H-%M-%S}   # run directory (the sweep root under -m)
 
 hydra:
@@ -37,5 +38,5 @@ hydra:
         # folders all the same (ctrl-bench adds it back); out ... checkpoint_every cannot change
         # records, so a sweep over them is refused and a rerun with another value resumes
         exclude_keys: [out, experiment, sessions, episodes, steps, seed, engine, jobs, fresh,
-          checkpoint_every]
+          checkpoint_every, save_model, log]
   output_subdir: null  # no .hydra/: config.yaml and run.json, written under the lock, are the record

@@ -477,6 +477,27 @@ def cmd_progress(ns: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_eval(ns: argparse.Namespace) -> int:
+    from ctrl_bench.checks import ConfigError
+    from ctrl_bench.run import RunDirError
+    from ctrl_bench.run import evaluate as ev
+
+    if not ns.runs.is_dir():
+        fail(f"--runs {ns.runs}: no such directory")
+    if ns.episodes < 0:
+        fail(f"--episodes {ns.episodes}: must be 0 or more")
+    if ns.video is not None and ns.video.suffix.lower() != ".mp4":
+        fail(f"--video {ns.video}: name an .mp4 file")
+    try:
+        results = ev.evaluate(ns.runs, ns.session, ns.episodes, ns.deterministic, ns.video)
+    except (RunDirError, ConfigError) as e:
+        fail(str(e))
+    ev.render(results)
+    if ns.video is not None:
+        print(f"video: {ns.video}")
+    return 0
+
+
 def cmd_report(ns: argparse.Namespace) -> int:
     from ctrl_bench import io, report, tables
 
@@ -581,6 +602,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     r.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     r.add_argument("--output", "-o", type=Path, help="HTML file (default: report.html in --runs)")
+    e = sub.add_parser(
+        "eval",
+        help="load a run's saved agents: replay their greedy rollout beside the recorded "
+        "control metrics, play more episodes, record a video",
+    )
+    e.add_argument("--runs", required=True, type=Path, help="a run folder (its config.yaml)")
+    e.add_argument("--session", type=int, help="only this session (default: every one)")
+    e.add_argument("--episodes", type=int, default=0, help="more episodes per session (0)")
+    e.add_argument(
+        "--deterministic",
+        action="store_true",
+        help="those episodes greedy (default: the policy's own exploration, no tutor)",
+    )
+    e.add_argument("--video", type=Path, help="record one episode of the first session (.mp4)")
     c = sub.add_parser("calibrate", help="train a declared grid of settings, score it against "
                        "the thesis's rows (conf/calibration/)")  # fmt: skip
     cs = c.add_subparsers(dest="action", required=True)
@@ -612,6 +647,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_table(ns)
     if ns.command == "progress":
         return cmd_progress(ns)
+    if ns.command == "eval":
+        return cmd_eval(ns)
     return cmd_plot(ns)
 
 

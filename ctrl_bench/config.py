@@ -160,6 +160,8 @@ def _validated(cfg: dict):
     _check_memory(cfg)
     if not isinstance(get(cfg, "fresh"), bool):
         raise ConfigError("fresh", cfg["fresh"], "true or false")
+    if not isinstance(cfg.get("save_model", False), bool):
+        raise ConfigError("save_model", cfg["save_model"], "true or false")
     out = get(cfg, "out")
     if not isinstance(out, str) or not out:
         raise ConfigError("out", out, "a directory path")
@@ -394,6 +396,7 @@ def build_spec(cfg: dict) -> RunSpec:
     algo = cfg["algo"]
     settings = {k: cfg[k] for k in RUNNER_KEYS}
     settings["algorithm"] = algo["_target_"]
+    settings["save_model"] = bool(cfg.get("save_model", False))  # older configs kept none
     if declared.family == "agent":
         kwargs = tuple(sorted((algo.get("kwargs") or {}).items()))
         agent = CustomAgent(name=algo["name"], factory=declared.factory, kwargs=kwargs)

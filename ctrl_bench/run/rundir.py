@@ -35,13 +35,16 @@ RUN_FILES = (
 )
 # what sessions/ may hold: finished sessions, checkpoints (plain or packed), the resume log
 SESSION_NAME = re.compile(r"session_(\d{4,})\.(npz|ckpt|ckpt\.xz)$")
+# a session's trained agent (save_model=true): a stable-baselines3 zip, or a Q-table's npz
+AGENT_NAME = re.compile(r"agent_(\d{4,})\.(zip|npz)$")
 SESSION_FILES = ("resumes.jsonl",)
 # leftovers of an atomic write a killed process never finished (io.atomic_write's temp files)
 _TEMP = re.compile(r"^\..+\.tmp$")
 
 # keys (dotted) that cannot change a run's records: they name no folder, resume the same one,
 # are left out of a session's fingerprint, and may differ between runs pooled into one row
-IGNORED_FOR_RESUME = ("out", "jobs", "fresh", "checkpoint_every", "env.checkpoint_every")
+IGNORED_FOR_RESUME = ("out", "jobs", "fresh", "checkpoint_every", "env.checkpoint_every",
+                      "save_model", "log")  # fmt: skip
 # keys added after runs were made, with the value that reproduces those runs: a run directory
 # whose config lacks one resumes when the new config holds that value
 NEW_KEY_DEFAULTS = {"algo.policy": "mlp"}
@@ -176,7 +179,9 @@ def check_sessions_dir(run_dir: Path) -> None:
     for path in sorted(folder.iterdir()):
         if _TEMP.match(path.name) and path.is_file():
             path.unlink(missing_ok=True)
-        elif not (path.is_file() and (SESSION_NAME.match(path.name) or path.name in SESSION_FILES)):
+        elif not (path.is_file() and (SESSION_NAME.match(path.name)
+                                      or AGENT_NAME.match(path.name)
+                                      or path.name in SESSION_FILES)):  # fmt: skip
             raise RunDirError(foreign_file(path))
         elif path.suffix == ".ckpt" and path.with_suffix(".npz").exists():
             path.unlink()  # the session finished; a stop came between its save and this unlink
@@ -186,7 +191,8 @@ def foreign_file(path: Path) -> str:
     """The one line for a file under sessions/ that ctrl-bench did not write."""
     return (
         f"{path}: not a file ctrl-bench writes in sessions/ (session_NNNN.npz, "
-        "session_NNNN.ckpt, session_NNNN.ckpt.xz, resumes.jsonl): move it out of the run folder"
+        "session_NNNN.ckpt, session_NNNN.ckpt.xz, agent_NNNN.zip, agent_NNNN.npz, "
+        "resumes.jsonl): move it out of the run folder"
     )
 
 

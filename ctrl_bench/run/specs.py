@@ -140,6 +140,7 @@ class RunSpec:
     checkpoint_every: int = 0  # deep agents: save the session every this many episodes (0: off)
     checkpoint_dir: str | None = None  # set by the runner: the run's sessions/ folder
     algorithm: str = ""  # the declaration's import path (``algo._target_``)
+    save_model: bool = False  # keep each session's trained agent (build_spec: the config's)
 
     @property
     def declared(self):

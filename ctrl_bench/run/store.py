@@ -42,7 +42,12 @@ def checkpoint_path(folder, session: int) -> Path:
 
 
 def save_session(run_dir: Path, raw: dict, fingerprint: str | None = None) -> None:
-    """Write a finished session's arrays, with the fingerprint of what produced it."""
+    """Write a finished session's arrays, with the fingerprint of what produced it; its
+    trained agent (``raw["agent"]``, taken out of ``raw``) first, in its own file
+    (:func:`save_agent`), so that a session file on disk always has its agent beside it."""
+    agent = raw.pop("agent", None)
+    if agent is not None:
+        save_agent(run_dir, raw["session"], agent, fingerprint)
     arrays = {k: v for k, v in raw.items() if k != "session"}
     if fingerprint is not None:
         arrays["fingerprint"] = np.array(fingerprint)
@@ -81,6 +86,82 @@ def load_session(
         warn(f"{path} does not fit this run's shape: session {session} is trained again")
         return None
     return {"session": session, **raw}
+
+
+# --- saved agents ---------------------------------------------------------------------------
+
+AGENT_META = "ctrl_bench.json"  # the member of an agent's zip that says what made it
+
+
+def agent_path(run_dir: Path, session: int, kind: str) -> Path:
+    """Session ``session``'s agent file: ``agent_NNNN.zip`` (a stable-baselines3 model,
+    ``kind="model"``) or ``agent_NNNN.npz`` (a Q-table, ``kind="qtable"``)."""
+    suffix = {"model": "zip", "qtable": "npz"}[kind]
+    return Path(run_dir) / SESSIONS_DIR / f"agent_{session:04d}.{suffix}"
+
+
+def save_agent(run_dir: Path, session: int, agent: dict, fingerprint: str | None) -> Path:
+    """Write a session's trained agent, atomically, with the session's fingerprint.
+
+    ``agent``: ``{"kind": "model", "zip": bytes, "class": "module:Class"}`` (the model's own
+    ``save``; the fingerprint goes into the zip as one more member, which
+    stable-baselines3's ``load`` does not read) or ``{"kind": "qtable", "Q": array}``.
+    """
+    import zipfile
+
+    kind = agent["kind"]
+    path = agent_path(run_dir, session, kind)
+    meta = {"session": session, "fingerprint": fingerprint,
+            **{k: v for k, v in agent.items() if k in ("kind", "class")}}  # fmt: skip
+
+    def write(tmp: Path):
+        if kind == "model":
+            tmp.write_bytes(agent["zip"])
+            with zipfile.ZipFile(tmp, "a") as z:
+                z.writestr(AGENT_META, json.dumps(meta))
+        else:
+            with open(tmp, "wb") as f:
+                np.savez_compressed(f, Q=np.asarray(agent["Q"]), meta=np.array(json.dumps(meta)))
+
+    io.atomic_write(path, write)
+    return path
+
+
+def find_agent(run_dir: Path, session: int) -> tuple[Path, dict] | None:
+    """Session ``session``'s agent file and what it says of itself (kind, class, session,
+    fingerprint), or None when the run kept none.
+
+    :raises RunDirError: the file is there but cannot be read
+    """
+    import zipfile
+
+    for kind in ("model", "qtable"):
+        path = agent_path(run_dir, session, kind)
+        if not path.exists():
+            continue
+        try:
+            if kind == "model":
+                with zipfile.ZipFile(path) as z:
+                    meta = json.loads(z.read(AGENT_META))
+            else:
+                with np.load(path, allow_pickle=False) as z:
+                    meta = json.loads(str(z["meta"]))
+        except Exception as e:  # noqa: BLE001 - torn, foreign or not a zip
+            raise RunDirError(
+                f"{path}: not an agent file ctrl-bench wrote ({type(e).__name__})"
+            ) from None
+        return path, meta
+    return None
+
+
+def session_fingerprint(run_dir: Path, session: int) -> str | None:
+    """The fingerprint a finished session's file carries (None: no file, or none in it)."""
+    path = session_path(run_dir, session)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return str(z["fingerprint"]) if "fingerprint" in z.files else None
+    except Exception:  # noqa: BLE001 - absent or damaged: nothing to compare with
+        return None
 
 
 def foreign_session(path: Path, found: str, expected: str) -> str:

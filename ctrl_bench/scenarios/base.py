@@ -34,6 +34,18 @@ from ctrl_bench.run.records import check_finite, raw  # noqa: F401 - the scenari
 from ctrl_bench.tutors import TutorSpec
 
 
+def with_agent(result: dict, spec, Q: np.ndarray) -> dict:
+    """A tabular session's raw result with its trained Q-table (``result["agent"]``, which the
+    runner writes to ``sessions/agent_NNNN.npz``) where the run keeps agents
+    (``save_model``) and the agent learns one (the tutor alone and random actions do not)."""
+    from ctrl_bench.agents import tabular as tab
+
+    rule = getattr(spec.agent, "rule", None)
+    if spec.save_model and rule in tab.LEARNING_RULES:
+        result["agent"] = {"kind": "qtable", "Q": Q.copy()}
+    return result
+
+
 @dataclass(frozen=True)
 class Scenario:
     """Base class of every scenario; subclasses are frozen dataclasses of typed settings.
@@ -104,6 +116,17 @@ class Scenario:
     def evaluation_steps(self, steps: int) -> int:
         """The step limit of the greedy rollout."""
         return steps
+
+    def make_video_env(self, steps: int):
+        """The deep agents' env drawing its frames (``render_mode="rgb_array"``), for
+        ``ctrl-bench eval --video``; None: this scenario draws none."""
+        return None
+
+    def evaluate_table(self, spec, Q: np.ndarray) -> tuple[dict, np.ndarray] | None:
+        """The greedy rollout of a saved Q-table (``ctrl-bench eval`` of a tabular run): its
+        control metrics and record, as the run computed them after training; None: this
+        scenario cannot replay it from the table alone."""
+        return None
 
     def evaluate(self, act: Callable, env, steps: int, seed: int) -> tuple[dict, np.ndarray]:
         """Roll ``act`` (obs -> action) out once from a reset with ``seed``: the control metrics

@@ -24,7 +24,7 @@ from ctrl_bench import metrics
 from ctrl_bench.agents import tabular as tab
 from ctrl_bench.checks import ConfigError, get, is_int, is_real, real
 from ctrl_bench.run import records
-from ctrl_bench.scenarios.base import GoalReturn, Grid, Scenario, check_finite, raw
+from ctrl_bench.scenarios.base import GoalReturn, Grid, Scenario, check_finite, raw, with_agent
 
 
 def make(env_id: str, kwargs: dict, steps: int | None = None):
@@ -197,7 +197,8 @@ class GymScenario(Scenario):
         ev = records.empty(1)
         traj = np.full((spec.steps + 1, 3), np.nan)
         self._episode(env, Q, agent.evaluation(), tutor, rng, ev[0], traj, spec.steps)
-        return raw(session, out, traj, self._control(traj, float(ev[0, records.RETURN])))
+        result = raw(session, out, traj, self._control(traj, float(ev[0, records.RETURN])))
+        return with_agent(result, spec, Q)
 
     def _episode(self, env, Q, agent, tutor, rng, row, traj, steps) -> bool:
         """One episode into ``row`` (records.OUT); True when a return or Q-value is not finite."""
@@ -298,6 +299,10 @@ class GymScenario(Scenario):
 
     def make_deep_env(self, steps: int) -> GoalReturn:
         return GoalReturn(self.make_env(steps), self.goal_return)
+
+    def make_video_env(self, steps: int) -> GoalReturn:
+        kwargs = {**dict(self.kwargs), "render_mode": "rgb_array"}
+        return GoalReturn(make(self.id, kwargs, steps), self.goal_return)
 
     def evaluate(self, act, env, steps: int, seed: int):
         """One rollout of ``act``: J_greedy, and k_s, e_s on ``env.error`` when set."""

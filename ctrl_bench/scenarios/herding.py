@@ -18,7 +18,7 @@ from gymnasium import spaces
 from ctrl_bench import metrics
 from ctrl_bench.checks import ConfigError, get, integer, is_matrix, real
 from ctrl_bench.run import records
-from ctrl_bench.scenarios.base import Scenario, TutorSpec, check_finite, raw
+from ctrl_bench.scenarios.base import Scenario, TutorSpec, check_finite, raw, with_agent
 
 ENV_ID = "ctrl_bench/Herding-v0"  # registered by ``import ctrl_bench``
 
@@ -398,7 +398,7 @@ class Herding(Scenario):
         run_episodes(env, Q, 1, agent.evaluation(), grid, tutor, rng, ev, traj)
         dist = traj[~np.isnan(traj[:, 2]), 2]  # the target's distance from the goal
         control = metrics.control_metrics(dist, self.env.get("rho_g", 5.0), float(ev[0, 0]))
-        return raw(session, out, traj, control, first)
+        return with_agent(raw(session, out, traj, control, first), spec, Q)
 
 
 def run_episodes(env, Q, n_episodes, agent, grid: HerdingGrid, tutor, rng, out, traj=None):

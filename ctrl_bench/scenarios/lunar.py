@@ -154,6 +154,9 @@ class Lunar(Scenario):
     def make_deep_env(self, steps: int) -> LunarEnv:
         return LunarEnv(steps, self.goal_return, self.continuous)
 
+    def make_video_env(self, steps: int) -> LunarEnv:
+        return LunarEnv(steps, self.goal_return, self.continuous, render_mode="rgb_array")
+
     def evaluate(self, act, env, steps: int, seed: int):
         """One rollout of ``act``: k_s (the landing step), e_s and the trajectory (x, y, distance).
 
@@ -213,10 +216,14 @@ class LunarEnv(ReplayableReset, GoalReturn):
     :param steps: N, the step limit
     :param goal_return: the goal condition's return
     :param continuous: gymnasium's ``Box(-1, 1, (2,))`` throttles (main, lateral) instead
+    :param render_mode: gymnasium's (``rgb_array``: frames for a video)
     """
 
-    def __init__(self, steps: int, goal_return: float, continuous: bool = False):
-        env = gym.make("LunarLander-v3", max_episode_steps=steps, continuous=bool(continuous))
+    def __init__(
+        self, steps: int, goal_return: float, continuous: bool = False, render_mode=None
+    ):
+        env = gym.make("LunarLander-v3", max_episode_steps=steps, continuous=bool(continuous),
+                       render_mode=render_mode)  # fmt: skip
         super().__init__(env, float(goal_return))
 
     def step(self, action):

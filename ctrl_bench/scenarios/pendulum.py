@@ -33,7 +33,7 @@ from ctrl_bench.agents.catalog import of_config
 from ctrl_bench.checks import ConfigError, choice, get, integer, is_matrix, is_real, real
 from ctrl_bench.run.records import GOAL, LENGTH, N_OUT, RETURN, SOURCES
 from ctrl_bench.scenarios import ReplayableReset
-from ctrl_bench.scenarios.base import Scenario, TutorSpec, check_finite, raw
+from ctrl_bench.scenarios.base import Scenario, TutorSpec, check_finite, raw, with_agent
 
 # Pendulum-v1's constants (gymnasium/envs/classic_control/pendulum.py); the thesis uses its
 # defaults: a rod of l = 1 m, m = 1 kg, I = m l^2 / 3, sampling time 0.05 s.
@@ -590,13 +590,28 @@ class Pendulum(Scenario):
 
         # Control metrics (Def. 3.2.2) on one rollout of the final policy, no learning: greedy
         # (3.6) for the learners, the tutor or random actions for the two baselines.
+        control, traj = self._rollout(Q, spec, agent, p, rng, episodes_fn)
+        return with_agent(raw(session, out, traj, control), spec, Q)
+
+    def _rollout(self, Q, spec, agent, p, rng, episodes_fn) -> tuple[dict, np.ndarray]:
+        """The greedy rollout after training: control metrics and (theta, theta_dot, error)."""
         traj = np.zeros((spec.steps + 1, 2))
         ev = np.zeros((1, N_OUT))
         p0 = p._replace(x0_random=False)  # the greedy rollout starts at x0 in every variant
         episodes_fn(Q, 1, spec.steps, agent.evaluation(), p0, rng, ev, traj)
         errors = np.hypot(traj[:, 0], traj[:, 1])  # ||x_k - x*||, x* = 0
         control = metrics.control_metrics(errors, self.goal_radius, float(ev[0, RETURN]))
-        return raw(session, out, np.column_stack([traj, errors]), control)
+        return control, np.column_stack([traj, errors])
+
+    def evaluate_table(self, spec, Q: np.ndarray) -> tuple[dict, np.ndarray] | None:
+        """The run's greedy rollout of a saved Q-table (the fast engine's loop): from x0 and
+        greedy, it draws nothing, so it is the run's own (``engine=gym``'s too: the same
+        dynamics)."""
+        tutor = self.make_tutor(spec.tutor) if spec.tutor else PolePlacementTutor([0.0, 0.0])
+        p = self.params(tutor, spec.design, spec.agent.d_bar)
+        rng = np.random.default_rng(0)  # not drawn from: the rollout is greedy
+        return self._rollout(np.array(Q, dtype=float), spec, spec.agent.params(), p, rng,
+                             run_episodes_fast)  # fmt: skip
 
     def make_deep_env(self, steps: int) -> PendulumDeepEnv:
         return PendulumDeepEnv(self, steps)

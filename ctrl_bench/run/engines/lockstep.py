@@ -754,7 +754,29 @@ class LockstepEngine:
         ss.done = True
         ss.snapshot = snapshot_or_final(ss.snapshot, lambda: self.evaluate(si, ss))
         raw = records.raw(ss.index, ss.tally.out, ss.snapshot["traj"], ss.snapshot["control"])
+        if ss.spec.save_model:
+            raw["agent"] = self.export(si, ss)
         return ss.tag, raw
+
+    @torch.no_grad()
+    def export(self, si: int, ss: _Session) -> dict:
+        """Session ``si``'s trained agent as the reference engine would save it: a
+        stable-baselines3 model of the run's class (CT-DQN's, built as
+        :func:`~ctrl_bench.run.engines.sb3.build_model` builds it) holding this session's
+        online and target weights, saved to its zip (:func:`~ctrl_bench.run.engines.sb3.
+        agent_payload`); its step count is the session's."""
+        from ctrl_bench.run.engines.sb3 import agent_payload, build_model
+
+        k = self.slot[si]
+        model = build_model(ss.spec.agent, ss.env, ss.tutor, ss.model_seed)
+        nets = ((model.q_net.q_net, self.online), (model.q_net_target.q_net, self.target))
+        for net, params in nets:
+            layers = [m for m in net if isinstance(m, torch.nn.Linear)]
+            for i, lin in enumerate(layers):
+                lin.weight.copy_(params[2 * i][k].t())
+                lin.bias.copy_(params[2 * i + 1][k, 0])
+        model.num_timesteps = ss.t
+        return agent_payload(model, ss.spec.agent.model)
 
     def path_of(self, ss: _Session) -> Path | None:
         """The session's checkpoint file (the reference engine's), or None without

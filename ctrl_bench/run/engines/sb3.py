@@ -157,4 +157,17 @@ def run_deep_session(
     remaining = (spec.episodes - rec.e) * spec.steps
     model.learn(total_timesteps=remaining, callback=callbacks, reset_num_timesteps=not resumed)
     final = protocol.snapshot_or_final(snapshot, evaluate)
-    return records.raw(session, rec.out, final["traj"], final["control"])
+    raw = records.raw(session, rec.out, final["traj"], final["control"])
+    if spec.save_model:
+        raw["agent"] = agent_payload(model, a.model)
+    return raw
+
+
+def agent_payload(model, cls: str) -> dict:
+    """A trained model as the run folder keeps it (:func:`ctrl_bench.run.store.save_agent`):
+    stable-baselines3's own zip (``model.save``: no replay buffer), its class's import path."""
+    import io
+
+    buf = io.BytesIO()
+    model.save(buf)
+    return {"kind": "model", "zip": buf.getvalue(), "class": cls}
