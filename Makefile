@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	# torch first, pinned: its CPU build; anything unpinned pulls a multi-GB CUDA build.
 	$(BIN)/pip install torch==2.13.0
-	$(BIN)/pip install -e '.[dev,ray,docs,video]'
+	$(BIN)/pip install -e '.[dev,ray,docs,video,tb]'
 	touch $(STAMP)
 
 # the suite on TEST_JOBS processes (pytest-xdist; TEST_JOBS=0: in this process alone)

@@ -22,6 +22,7 @@ session: null      # run only this session index of the S (same seed as in the f
 checkpoint_every: ${oc.select:env.checkpoint_every,0}  # deep agents: save the session every this many episodes, resume from it (0: off)
 fresh: false       # true: discard what the run directory holds; false: resume it (same config only)
 save_model: true   # keep each session's trained agent in sessions/ (agent_NNNN.zip: stable-baselines3's; .npz: a Q-table); ctrl-bench eval reads them
+log: null          # tensorboard: TensorBoard logs in tensorboard/ (per episode, and stable-baselines3's logger on engine=gym); pip install 'ctrl-bench[tb]'
 out: runs/${now:%Y-%m-%d_%H-%M-%S}   # run directory (the sweep root under -m)
 
 hydra:

@@ -162,6 +162,14 @@ def _validated(cfg: dict):
         raise ConfigError("fresh", cfg["fresh"], "true or false")
     if not isinstance(cfg.get("save_model", False), bool):
         raise ConfigError("save_model", cfg["save_model"], "true or false")
+    log = cfg.get("log")
+    if log not in ("tensorboard", None):
+        raise ConfigError("log", log, "tensorboard, or null for none")
+    if log == "tensorboard":
+        from ctrl_bench.run.tblog import missing
+
+        if (why := missing()) is not None:
+            raise ConfigError("log", log, why)
     out = get(cfg, "out")
     if not isinstance(out, str) or not out:
         raise ConfigError("out", out, "a directory path")
@@ -397,6 +405,7 @@ def build_spec(cfg: dict) -> RunSpec:
     settings = {k: cfg[k] for k in RUNNER_KEYS}
     settings["algorithm"] = algo["_target_"]
     settings["save_model"] = bool(cfg.get("save_model", False))  # older configs kept none
+    settings["log"] = cfg.get("log")
     if declared.family == "agent":
         kwargs = tuple(sorted((algo.get("kwargs") or {}).items()))
         agent = CustomAgent(name=algo["name"], factory=declared.factory, kwargs=kwargs)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ctrl_bench import io, metrics
 from ctrl_bench.checks import NumericalFault
-from ctrl_bench.run import provenance, rundir, store
+from ctrl_bench.run import provenance, rundir, store, tblog
 from ctrl_bench.run.engines import run_session
 from ctrl_bench.run.pool import Progress, imap, signals_held, sigterm_as_interrupt, usable_cores
 from ctrl_bench.run.provenance import LOCKSTEP_TRAINER, trainer
@@ -191,6 +191,8 @@ def _stack_task(entries: list, progress) -> tuple[list, tuple | None]:
 def _keep(job: _Job, raw: dict, progress: Progress) -> None:
     """Save a finished session in its run folder (and drop its checkpoint)."""
     with signals_held():  # a stop lands after the save, not half-way through it
+        if job.spec.log_dir is not None:
+            tblog.write_session(job.spec.log_dir, raw)
         store.save_session(job.run_dir, raw, job.prints[raw["session"]])
         path = store.session_path(job.run_dir, raw["session"])
         path.with_suffix(".ckpt").unlink(missing_ok=True)
@@ -326,6 +328,8 @@ def _begin(spec, run_dir, config, command, fresh) -> _Job:
 
     if spec.checkpoint_every:
         spec = replace(spec, checkpoint_dir=str(run_dir / SESSIONS_DIR))
+    if spec.log == "tensorboard":
+        spec = replace(spec, log_dir=str(run_dir / tblog.TB_DIR))
     return _Job(spec, run_dir, config, command, wanted, prints, raws, todo, started, t0, commit,
                 history)  # fmt: skip
 

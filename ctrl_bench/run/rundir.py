@@ -166,6 +166,7 @@ def clear(run_dir: Path) -> None:
     import shutil
 
     shutil.rmtree(run_dir / SESSIONS_DIR, ignore_errors=True)
+    shutil.rmtree(run_dir / "tensorboard", ignore_errors=True)  # log=tensorboard's
     for name in RUN_FILES:
         (run_dir / name).unlink(missing_ok=True)
 

@@ -141,6 +141,8 @@ class RunSpec:
     checkpoint_dir: str | None = None  # set by the runner: the run's sessions/ folder
     algorithm: str = ""  # the declaration's import path (``algo._target_``)
     save_model: bool = False  # keep each session's trained agent (build_spec: the config's)
+    log: str | None = None  # "tensorboard": TensorBoard logs (ctrl_bench.run.tblog)
+    log_dir: str | None = None  # set by the runner: the run's tensorboard/ folder
 
     @property
     def declared(self):

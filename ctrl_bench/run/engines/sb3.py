@@ -119,6 +119,10 @@ def run_deep_session(
         return sc.evaluate(greedy(model), eval_env, eval_steps, eval_seed)
 
     model = build_model(a, env, tutor, model_seed)
+    if spec.log_dir is not None:  # log=tensorboard: the library's own logger, as it trains
+        from ctrl_bench.run.tblog import trainer_logger
+
+        model.set_logger(trainer_logger(spec.log_dir, session))
     snapshot = {}
 
     def weights_finite() -> bool:
