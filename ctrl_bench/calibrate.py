@@ -28,12 +28,12 @@ import yaml
 
 from ctrl_bench import metrics
 from ctrl_bench.checks import ConfigError
+from ctrl_bench.paths import conf_dir  # the configs, as ctrl_bench.cli finds them
 from ctrl_bench.run.records import GOAL, RETURN
 
 if TYPE_CHECKING:
     from ctrl_bench.studies.table import StudyTable
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"  # as ctrl_bench.cli's
 METRICS = ("E_t", "J_avg", "J_avg_t", "k_s", "e_s", "J_greedy")
 GRID_KEYS = ("base", "tie", "learning", "structural", "targets", "thesis_sessions",
              "missing_penalty", "absent_penalty", "reproduced_loss")  # fmt: skip
@@ -123,7 +123,7 @@ def base_configs(grid: dict) -> dict:
     out = {}
     for reward, overrides in grid["base"].items():
         try:
-            with initialize_config_dir(version_base=None, config_dir=str(CONF_DIR)):
+            with initialize_config_dir(version_base=None, config_dir=str(conf_dir())):
                 composed = compose("config", overrides=list(overrides))
             cfg = OmegaConf.to_container(composed, resolve=True)
         except (HydraException, OmegaConfBaseException) as e:

@@ -14,11 +14,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ctrl_bench import calibrate
+from ctrl_bench.paths import project_root
 from ctrl_bench.results import TableError
 from ctrl_bench.studies.base import Options, Study
 
 SCREENING, CANDIDATES = "screening.csv", "candidates.csv"
-PROJECT = Path(__file__).resolve().parents[2]  # a grid named relative to the project's root
+PROJECT = project_root()  # a grid named relative to the project's root (conf/ is in it)
 
 
 @dataclass(frozen=True)
