@@ -4,6 +4,7 @@ defaults:
   - env: pendulum
   - algo: ql
   - tutor: ${env}          # each env has its own tutor; override with tutor=NAME
+  - tutor_use: null        # how the tutor is used: null = the thesis's coin (ctrl); decay, jsrl, budget, prefill (conf/tutor_use/)
   - _self_
   - optional experiment: null
   - optional row: null     # one row of a thesis table (algo + omega), see conf/row/

@@ -186,7 +186,25 @@ def _validated(cfg: dict):
             "engine", cfg["engine"], f"algo={algo.name} runs on engine {' or '.join(algo.engines)}"
         )
     sc.check_agent(cfg)
+    _check_tutor_use(cfg, algo)
     return sc, _tutor(cfg, sc, algo), algo
+
+
+def _check_tutor_use(cfg: dict, algo: Algorithm) -> None:
+    """A ``tutor_use`` other than the thesis's coin: a tutored deep agent only, its keys
+    checked (:func:`ctrl_bench.agents.tutor_use.check`)."""
+    from ctrl_bench.agents import tutor_use
+
+    node = cfg.get("tutor_use")
+    if node is None or (isinstance(node, dict) and node.get("name") == "ctrl"):
+        return
+    tutor_use.check(cfg)
+    if algo.family != "deep" or not (algo.tutored or algo.model is None):
+        raise ConfigError(
+            "tutor_use", node.get("name") if isinstance(node, dict) else node,
+            f"a way of using the tutor of a tutored deep agent (algo=ctdqn, ctqrdqn, ctsac, "
+            f"cttd3, sb3); algo={algo.name} uses none",
+        )  # fmt: skip
 
 
 # what one episode and one greedy step cost in memory, all copies counted (the worker's array,
@@ -429,6 +447,7 @@ def build_spec(cfg: dict) -> RunSpec:
             kwargs=tuple(sorted((algo.get("kwargs") or {}).items())),
             model=algo["class"] if user else declared.model,
             q_learner=declared.q_learner,
+            tutor_use=tuple(sorted((cfg.get("tutor_use") or {}).items())),
         )
         return RunSpec(
             scenario=sc,

@@ -188,6 +188,8 @@ def training_state(model: DQN, env) -> dict:
             "action_space": model.action_space.np_random.bit_generator.state,
         },
         "env_rng": env.rng_state,
+        # another way of using the tutor (tutor_use): its budget, horizon, episode counters
+        **({"tutor_use": model.tutor_use.state()} if getattr(model, "tutor_use", None) else {}),
     }
 
 
@@ -210,6 +212,8 @@ def restore_training_state(model: DQN, env, state: dict) -> None:
     for k, v in state["buffer"].items():
         getattr(rb, k)[...] = v
     rb.pos, rb.full = state["buffer_pos"]
+    if "tutor_use" in state and getattr(model, "tutor_use", None) is not None:
+        model.tutor_use.restore(state["tutor_use"])
     for k, v in state["counters"].items():
         setattr(model, k, v)
     if hasattr(model, "exploration_schedule") and "exploration_rate" not in state["counters"]:

@@ -82,6 +82,9 @@ class TutoredExploration:
         keyword-only
     :param omega: probability of the tutor's action at a training step, a real number in
         [0, 1]; keyword-only
+    :param tutor_use: another way of using the tutor than omega's coin
+        (:class:`ctrl_bench.agents.tutor_use.TutorUse`: decay, jump-start, a budget,
+        prefilling); None: the coin; keyword-only
     :param kwargs: every other argument of the algorithm
     """
 
@@ -92,6 +95,7 @@ class TutoredExploration:
         *args,
         tutor: Callable | None = None,
         omega: float = 0.0,
+        tutor_use=None,
         **kwargs,
     ):
         omega = check_omega(omega)
@@ -99,8 +103,11 @@ class TutoredExploration:
             raise ValueError(f"tutor={tutor!r} is not callable (an observation -> an action)")
         if omega > 0.0 and tutor is None:
             raise ValueError("omega > 0 needs a tutor")
+        if tutor_use is not None and tutor is None:
+            raise ValueError(f"tutor_use={tutor_use.name} needs a tutor")
         self.tutor = tutor
         self.omega = omega
+        self.tutor_use = tutor_use
         super().__init__(policy, env, *args, **kwargs)
         # who chose the last training action in each env (tabular codes); no env (``load``
         # without one): one, until the first step says how many
@@ -111,8 +118,14 @@ class TutoredExploration:
         # own exploration (the protocol the fast engine follows too). SB3 draws its exploration
         # from numpy's global RNG (seeded by its seed); so do the coins, each only when needed:
         # the tutor's per env (none at omega = 0), then, for the envs it left, epsilon's
-        coin, t = np.random.rand, self.num_timesteps
-        first = [who_acts(coin, t, learning_starts, self.omega, None) for _ in range(n_envs)]
+        coin, t, use = np.random.rand, self.num_timesteps, self.tutor_use
+        if use is None:
+            first = [who_acts(coin, t, learning_starts, self.omega, None) for _ in range(n_envs)]
+        else:  # another way of using the tutor decides, per env, in place of omega's coin
+            first = [who_acts(coin, t, learning_starts, self.omega, None, self._decider(i))
+                     for i in range(n_envs)]  # fmt: skip
+            for _ in range(sum(f == SRC_TUTOR for f in first)):
+                use.acted()
         if first[0] == WARMUP:  # SB3's warm-up of uniform random actions
             self.last_source = np.full(n_envs, SRC_RANDOM)
             return super()._sample_action(learning_starts, action_noise, n_envs)
@@ -132,6 +145,33 @@ class TutoredExploration:
                 action[tutored], buffer_action[tutored] = mine, mine_buffer
         self.last_source = source  # a fresh array: a reader may keep the last one
         return action, buffer_action
+
+    def _decider(self, i: int):
+        """Env ``i``'s tutor_use decision at this step, as a call (the agent's Q-values at its
+        observation computed only where the strategy reads them)."""
+        use = self.tutor_use
+        q = None
+        if use.needs_q:
+            q = lambda: self._q_values(i)  # noqa: E731
+        return lambda: use.decide(i, np.random.rand, self.num_timesteps, q)
+
+    def _q_values(self, i: int) -> np.ndarray:
+        """The agent's Q-values at env ``i``'s observation (DQN's family)."""
+        import torch
+
+        obs = _rows(self._last_obs, slice(i, i + 1))
+        with torch.no_grad():
+            tensor, _ = self.policy.obs_to_tensor(obs)
+            return self.policy.q_net(tensor).cpu().numpy()[0]
+
+    def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos):
+        if self.tutor_use is not None:  # the strategy follows each env's episode
+            raw = reward
+            if self._vec_normalize_env is not None:
+                raw = self._vec_normalize_env.get_original_reward()
+            for i, done in enumerate(dones):
+                self.tutor_use.stepped(i, float(np.asarray(raw).reshape(-1)[i]), bool(done))
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
 
     def _epsilon(self) -> float | None:
         """The probability of a random action of an epsilon-greedy algorithm; None: the

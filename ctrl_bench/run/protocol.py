@@ -34,7 +34,12 @@ def split_seed(seq: np.random.SeedSequence) -> tuple[int, int]:
 
 
 def who_acts(
-    coin: Callable[[], float], t: int, learning_starts: int, omega: float, epsilon: float | None
+    coin: Callable[[], float],
+    t: int,
+    learning_starts: int,
+    omega: float,
+    epsilon: float | None,
+    tutor: Callable[[], bool] | None = None,
 ) -> int:
     """Who picks the action of training step ``t``: :data:`WARMUP`, ``SRC_TUTOR``,
     ``SRC_RANDOM`` (epsilon's random action) or ``SRC_GREEDY`` (the agent: its greedy action,
@@ -42,11 +47,15 @@ def who_acts(
 
     The coins come from ``coin`` in a fixed order, each only when it is needed: the tutor's
     when ``omega > 0``, then epsilon's, so that omega = 0 draws what the untutored algorithm
-    draws.
+    draws. ``tutor``: another way of using the tutor (:mod:`ctrl_bench.agents.tutor_use`),
+    whose decision stands for omega's coin.
     """
     if t < learning_starts:
         return WARMUP
-    if omega > 0.0 and coin() < omega:  # eq. (5.10), epsilon^c = 0
+    if tutor is not None:
+        if tutor():
+            return SRC_TUTOR
+    elif omega > 0.0 and coin() < omega:  # eq. (5.10), epsilon^c = 0
         return SRC_TUTOR
     if epsilon is not None and coin() < epsilon:
         return SRC_RANDOM

@@ -88,6 +88,7 @@ class DeepAgent:
         the tutored one is made from it, :func:`ctrl_bench.agents.tutored.tutored_class`)
     :param q_learner: DQN's family, trained as A.1 trains DQN (a minibatch every step, a
         constant epsilon, the target copied at each episode end)
+    :param tutor_use: how the tutor is used (:mod:`ctrl_bench.agents.tutor_use`)
     """
 
     name: str
@@ -105,6 +106,7 @@ class DeepAgent:
     kwargs: tuple = ()
     model: str = "stable_baselines3:DQN"
     q_learner: bool = True
+    tutor_use: tuple = ()  # the tutor_use node's (key, value) pairs; (): the thesis's coin
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,7 @@ import torch
 from numba import njit
 
 from ctrl_bench.agents.tabular import SRC_GREEDY, SRC_RANDOM, SRC_TUTOR
+from ctrl_bench.agents.tutor_use import make as make_use
 from ctrl_bench.run import records
 from ctrl_bench.run.protocol import (
     EpisodeTally,
@@ -439,6 +440,7 @@ class _Session:
     full: bool = False  # the replay buffer has wrapped around
     snapshot: dict | None = None
     done: bool = False
+    use: object | None = None  # another way of using the tutor (tutor_use); None: omega's coin
     save_now: bool = False  # a checkpoint is due after this step's update
     # rng.random bound once: who_acts takes the coin as a callable, and a bound method made
     # afresh at every session-step would be an allocation the loop did not have
@@ -529,6 +531,14 @@ class LockstepEngine:
             rng=np.random.default_rng(model_seed),
             tutor=sc.make_tutor(spec.tutor) if spec.tutor is not None else None,
             tally=EpisodeTally(self.episodes),
+            use=make_use(
+                spec.agent.tutor_use,
+                spec.agent.omega,
+                1,
+                spec.episodes * steps,
+                steps,
+                getattr(sc, "goal_return", None),
+            ),  # fmt: skip
         )
 
     # --- the loop --------------------------------------------------------------------------
@@ -597,7 +607,13 @@ class LockstepEngine:
                 continue
             # epsilon is 0 at a session's very first step, as DQN's exploration rate is until
             # its first _on_step (the coin is still drawn)
-            src = who_acts(ss.coin, ss.t, starts, omegas[si], epsilons[si] if ss.t > 0 else 0.0)
+            eps = epsilons[si] if ss.t > 0 else 0.0
+            if ss.use is None:
+                src = who_acts(ss.coin, ss.t, starts, omegas[si], eps)
+            else:
+                src = who_acts(ss.coin, ss.t, starts, omegas[si], eps, self._decider(si, ss))
+                if src == SRC_TUTOR:
+                    ss.use.acted()
             if src == SRC_GREEDY:
                 need_greedy.append(si)
             elif src == SRC_TUTOR:
@@ -612,6 +628,16 @@ class LockstepEngine:
             for si in need_greedy:
                 actions[si] = best[self.slot[si]]
 
+    def _decider(self, si: int, ss: _Session) -> Callable[[], bool]:
+        """Session ``si``'s tutor_use decision at this step, as a call (its Q-values at the
+        observation computed only where the strategy reads them)."""
+        q = None
+        if ss.use.needs_q:
+            k = self.slot[si]
+            mine = [p[k : k + 1] for p in self.online_np]
+            q = lambda: q_values(mine, self.obs_now[si].reshape(1, 1, -1))  # noqa: E731
+        return lambda: ss.use.decide(0, ss.coin, ss.t, q)
+
     def step(self) -> Iterator[tuple]:
         """The envs step, one live session after the other: its records, then at an episode
         end :meth:`end_episode` and the reset, then :meth:`store`. Yields (tag, raw) of a
@@ -623,6 +649,8 @@ class LockstepEngine:
                 continue
             obs2, r, terminated, truncated, info = ss.env.step(int(actions[si]))
             ss.t += 1
+            if ss.use is not None:
+                ss.use.stepped(0, r, terminated or truncated)
             ss.tally.step(np.float32(r), sources[si])  # as SB3's vec env hands it on: float32
             o2 = obs2  # the transition's next observation: the terminal one, not the reset's
             if terminated or truncated:
@@ -814,6 +842,8 @@ class LockstepEngine:
             "rng": ss.rng.bit_generator.state,
             "env_rng": ss.env.rng_state,
         }
+        if ss.use is not None:
+            training["tutor_use"] = ss.use.state()
         payload = checkpoint_payload(training, ss.tally, ss.snapshot, ss.fingerprint)
         self.checkpoints.save(self.path_of(ss), payload)
 
@@ -844,6 +874,8 @@ class LockstepEngine:
             self.buf[si, :n, cols] = b[key]
         ss.t, ss.pos, ss.full = (tr["counters"][key] for key in ("t", "pos", "full"))
         ss.rng.bit_generator.state = tr["rng"]
+        if ss.use is not None and "tutor_use" in tr:
+            ss.use.restore(tr["tutor_use"])
         ss.tally.restore(state["out"], state["e"])
         ss.snapshot = dict(state["snapshot"]) or None
         if tr["env_rng"] is None:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ctrl_bench.agents.tutor_use import make as make_use
 from ctrl_bench.checks import NumericalFault, import_object
 from ctrl_bench.run import protocol, records
 from ctrl_bench.run.specs import DeepAgent, RunSpec
@@ -22,7 +23,7 @@ def greedy(model):
     return lambda obs: int(model.predict(obs, deterministic=True)[0])
 
 
-def build_model(a: DeepAgent, env, tutor, seed: int):
+def build_model(a: DeepAgent, env, tutor, seed: int, use=None):
     """The tutored model of a deep agent on ``env``: its class (``a.model``) made tutored, DQN's
     family trained as A.1 trains DQN (a minibatch at every step, a constant epsilon, the target
     copied at each episode end by a callback), the others with their own settings
@@ -48,6 +49,7 @@ def build_model(a: DeepAgent, env, tutor, seed: int):
     common = dict(
         tutor=tutor,
         omega=a.omega,
+        **({"tutor_use": use} if use is not None else {}),
         **{k: v for k, v in typed.items() if v is not None},
         seed=seed,
         device="cpu",
@@ -118,7 +120,9 @@ def run_deep_session(
     def evaluate():
         return sc.evaluate(greedy(model), eval_env, eval_steps, eval_seed)
 
-    model = build_model(a, env, tutor, model_seed)
+    use = make_use(a.tutor_use, a.omega, 1, spec.episodes * spec.steps, spec.steps,
+                   getattr(sc, "goal_return", None))  # fmt: skip
+    model = build_model(a, env, tutor, model_seed, use)
     if spec.log_dir is not None:  # log=tensorboard: the library's own logger, as it trains
         from ctrl_bench.run.tblog import trainer_logger
 
