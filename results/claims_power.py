@@ -34,18 +34,24 @@ import argparse
 import math
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import yaml
 from scipy import stats as st
 
 from ctrl_bench.metrics import average_return_after, terminal_episode
 from ctrl_bench.stats import sessions_needed, welch_power
+from ctrl_bench.studies.claims_studies import (
+    POWER,
+    UNIVERSAL_S,
+    _smallest,
+    equiv_power,
+    ratio_power,
+    s_equiv,
+    s_ratio,
+    s_share,
+)
 
 R = Path(__file__).resolve().parent
-ALPHA, POWER = 0.05, 0.8
-UNIVERSAL_S = 36  # 0.9 ** 36 < 0.025: 36 of 36 bounds the failure share below 10%
-SHARE_TRUE = 0.15  # the true share at which a share sub-test's power is computed
 
 # --- the committed per-session records ----------------------------------------------------
 
@@ -116,67 +122,7 @@ def load() -> dict:
     return d
 
 
-# --- power ---------------------------------------------------------------------------------
-
-
-def _se_df(s1, s2, n):
-    v1, v2 = s1**2 / n, s2**2 / n
-    se = math.sqrt(v1 + v2)
-    df = (v1 + v2) ** 2 / (v1**2 / (n - 1) + v2**2 / (n - 1)) if se > 0 else n - 1
-    return se, df
-
-
-def _smallest(ok, cap=100_000) -> int | None:
-    n = 2
-    while n <= cap:
-        if ok(n):
-            return n
-        n = n + 1 if n < 200 else int(n * 1.05) + 1
-    return None
-
-
-def equiv_power(margin, s1, s2, n, one_sided=False) -> float:
-    """P(the 95% Welch interval lies within +-margin, or above -margin if one_sided) at a true
-    difference of 0 and n sessions per row (normal approximation of the estimate)."""
-    se, df = _se_df(s1, s2, n)
-    if se == 0:
-        return 1.0
-    z = (margin - st.t.ppf(1 - ALPHA / 2, df) * se) / se
-    if z <= 0:
-        return 0.0
-    return float(st.norm.cdf(z) if one_sided else 2 * st.norm.cdf(z) - 1)
-
-
-def s_equiv(margin, s1, s2, one_sided=False) -> int | None:
-    """Sessions per row for that probability to reach 80%."""
-    return _smallest(lambda n: equiv_power(margin, s1, s2, n, one_sided) >= POWER)
-
-
-def s_share(p=SHARE_TRUE) -> int:
-    """Sessions for the 95% Clopper-Pearson interval of a share to exclude 1/2 with 80%
-    probability when the true share is p (by symmetry the same for 1 - p)."""
-
-    def ok(n):
-        k = np.arange(n + 1)
-        upper = st.beta.ppf(1 - ALPHA / 2, k + 1, n - k)
-        upper[k == n] = 1.0
-        return st.binom.pmf(k, n, p)[upper < 0.5].sum() >= POWER
-
-    return _smallest(ok)
-
-
-def ratio_power(r_true, lo, hi, cv1, cv2, n) -> float:
-    """P(the 95% interval of mean1 / mean2 lies inside [lo, hi]) at a true ratio r_true,
-    from the normal approximation of the log ratio (delta method: se^2 = (cv1^2 + cv2^2)/n)."""
-    se = math.sqrt((cv1**2 + cv2**2) / n)
-    z = st.norm.ppf(1 - ALPHA / 2)
-    up = st.norm.cdf((math.log(hi) - math.log(r_true)) / se - z) if hi < math.inf else 1.0
-    down = st.norm.cdf((math.log(r_true) - math.log(lo)) / se - z) if lo > 0 else 1.0
-    return max(0.0, up + down - 1.0)
-
-
-def s_ratio(r_true, lo, hi, cv1, cv2) -> int | None:
-    return _smallest(lambda n: ratio_power(r_true, lo, hi, cv1, cv2, n) >= POWER)
+# --- power: the helpers live with the ledger's study (ctrl_bench.studies.claims_studies) -------
 
 
 def _std(x) -> float:
