@@ -48,6 +48,13 @@ CONTROL = (("k_s", "k_s", 0), ("e_s_over_xmax", "e_s/x_max (%)", 1), ("J_greedy"
 LEARNING_DEEP = (("E_t", "E_t", 0), ("J_avg", "J_avg", 1), ("J_avg_t", "J_avg,t", 1))
 CONTROL_DEEP = (("k_s", "k_s", 0), ("e_s", "e_s", 2), ("J_greedy", "J^pi_g", 1))
 POOLED = ("J_greedy_tracks",)  # metrics whose cells hold several values per session
+# the scale of the thesis's own runs, (S, E), of the tables whose values --paper sets beside
+# ours (conf/experiment/table5_*.yaml run them so): a table of other runs says so
+THESIS_SCALE = {
+    **dict.fromkeys(("5.1", "5.2", "5.3", "5.4"), (10, 10_000)),
+    **dict.fromkeys(("5.5", "5.6"), (3, 100)),
+    **dict.fromkeys(("5.7", "5.8"), (3, 1000)),
+}
 
 
 @dataclass(frozen=True)
@@ -436,11 +443,34 @@ def thesis_table(
             "Welch's test and the intervals on those (resampling track returns, not sessions: "
             "they speak for these snapshots, not for the method)."
         )
+    if options.paper:
+        caption += _scale_note(table, tidy, runs)
     shown = [Table(header, rows, caption)]
     if options.stats == "full":
         header, rows = stats_rows(tidy, spec.columns, options.paper)
         shown.append(Table(header, rows, stats_caption(base, tidy, spec.columns, options.paper)))
     return StudyTable(tuple(shown), Table.from_frame(tidy, CSV_FLOAT), frame=tidy)
+
+
+def _scale_note(table: str, tidy: pd.DataFrame, runs: list[Run]) -> str:
+    """A caption's sentence where the runs' S or E is not the thesis's (:data:`THESIS_SCALE`):
+    the thesis's values beside ours are then of another scale (a reduced run, the demo)."""
+    if table not in THESIS_SCALE:
+        return ""
+    thesis_s, thesis_e = THESIS_SCALE[table]
+    sessions = sorted({int(n) for n in tidy["sessions"]})
+    episodes = sorted({int(r.config["episodes"]) for r in runs if "episodes" in r.config})
+    if sessions == [thesis_s] and episodes in ([thesis_e], []):
+        return ""
+
+    def shown(values: list[int]) -> str:  # sorted, distinct
+        return f"{values[0]:,}" if len(values) == 1 else f"{values[0]:,}-{values[-1]:,}"
+
+    ours = f"S = {shown(sessions)}" + (f", E = {shown(episodes)}" if episodes else "")
+    return (
+        f" These runs are at {ours}; the thesis's values beside them at S = {thesis_s}, "
+        f"E = {thesis_e:,}: another scale, compare with care."
+    )
 
 
 def thesis_study(
