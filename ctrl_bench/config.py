@@ -199,6 +199,11 @@ def _check_tutor_use(cfg: dict, algo: Algorithm) -> None:
     if node is None or (isinstance(node, dict) and node.get("name") == "ctrl"):
         return
     tutor_use.check(cfg)
+    if node["name"] == "residual" and algo.q_learner:
+        raise ConfigError(
+            "tutor_use", "residual", f"Box actions: an actor-critic (algo=ctsac, cttd3, sb3); "
+            f"algo={algo.name} picks among discrete actions",
+        )  # fmt: skip
     if algo.family != "deep" or not (algo.tutored or algo.model is None):
         raise ConfigError(
             "tutor_use", node.get("name") if isinstance(node, dict) else node,

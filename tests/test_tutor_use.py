@@ -121,3 +121,31 @@ def test_tutor_use_is_refused_where_it_cannot_apply(tmp_path, capsys):
             cli.main(["run", *CART, *args, f"out={tmp_path}/x"])
         assert e.value.code == 2
         assert "tutor_use" in capsys.readouterr().err
+
+
+def test_residual_acts_as_the_tutor_plus_the_bounded_correction_clipped():
+    import gymnasium as gym
+
+    env = tu.ResidualEnv(gym.make("Pendulum-v1"), lambda obs: np.array([1.5]), scale=0.5)
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    env.reset(seed=0)
+    # Pendulum's torque lies in [-2, 2]: half-range 2, so the correction is at most +-1
+    assert env.action(np.array([0.25])) == pytest.approx([1.75])  # 1.5 + 0.5 * 2 * 0.25
+    assert env.action(np.array([1.0])) == pytest.approx([2.0])  # 1.5 + 1.0, clipped to 2
+    assert env.action(np.array([-1.0])) == pytest.approx([0.5])
+    assert env.action(np.array([-7.0])) == pytest.approx([0.5])  # the agent's own bound first
+    assert env.spec.id == "Pendulum-v1"  # the env's own attributes pass through
+
+
+def test_residual_trains_sac_from_the_command_line_and_is_refused_on_discrete_actions(
+    tmp_path, capsys
+):
+    args = ["run", "env=pendulum_continuous", "algo=ctsac", "tutor_use=residual",
+            "sessions=1", "episodes=2", "env.steps=30", "algo.learning_starts=10",
+            f"out={tmp_path}/res"]  # fmt: skip
+    assert cli.main(args) == 0
+    e = pd.read_csv(tmp_path / "res" / "episodes.csv")
+    assert len(e) == 2 and (e["tutor_share"] == 0).all()  # no step is the tutor's alone
+    with pytest.raises(SystemExit) as err:
+        cli.main(["run", *CART, "tutor_use=residual", f"out={tmp_path}/x"])
+    assert err.value.code == 2 and "Box actions" in capsys.readouterr().err

@@ -14,7 +14,12 @@ object here (the engines draw that coin themselves, as they always have). The ot
   Q-values spread by less than ``spread`` (``mode: uncertain``: it cannot tell its actions
   apart);
 - ``prefill``: the tutor acts alone for the first ``steps`` steps of the session (its
-  transitions fill the replay buffer first), the agent explores by its own rule after.
+  transitions fill the replay buffer first), the agent explores by its own rule after;
+- ``residual`` (Box actions: SAC, TD3): residual policy learning (Silver et al., 2018;
+  Johannink et al., 2019): the action is the tutor's plus the agent's correction, bounded to
+  ``scale`` times the space's half-range, clipped to the space (:class:`ResidualEnv`: the
+  agent learns on the env seen through the tutor; no step is the tutor's alone, so the
+  records' tutor share reads 0, and the tutor's advice is every step).
 
 Each strategy keeps its state per session (a budget, a horizon, the episodes' returns) and per
 env where there are several (the step within the episode), and saves it with a checkpoint.
@@ -30,7 +35,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-STRATEGIES = ("ctrl", "decay", "jsrl", "budget", "prefill")
+STRATEGIES = ("ctrl", "decay", "jsrl", "budget", "prefill", "residual")
 
 
 class TutorUse:
@@ -196,6 +201,8 @@ def make(
         return Budget(p["budget"], p["mode"], p.get("spread"), **kw)
     if name == "prefill":
         return Prefill(p["steps"], **kw)
+    if name == "residual":
+        return None  # not a decision: the env is seen through the tutor (ResidualEnv)
     raise ValueError(f"tutor_use={name!r}: one of {', '.join(STRATEGIES)}")
 
 
@@ -230,3 +237,63 @@ def check(cfg: dict) -> None:
             real(cfg, "tutor_use.spread", 0.0, lo_open=True)
     elif name == "prefill":
         integer(cfg, "tutor_use.steps", 0)
+    elif name == "residual":
+        real(cfg, "tutor_use.scale", 0.0, lo_open=True)
+
+
+def residual_scale(params: dict | tuple) -> float | None:
+    """``tutor_use=residual``'s scale, or None for any other way of using the tutor."""
+    p = dict(params or {})
+    return float(p["scale"]) if p.get("name") == "residual" else None
+
+
+def _wrapper_base():
+    import gymnasium as gym
+
+    return gym.Wrapper
+
+
+class ResidualEnv(_wrapper_base()):
+    """An env with Box actions seen through its tutor: the agent's action ``a`` in
+    ``[-1, 1]^n`` is a correction of ``scale`` times the space's half-range, added to the
+    tutor's action at the observation, the sum clipped to the space (residual policy
+    learning). Every other attribute is the env's.
+
+    :param env: the env (a Box action space)
+    :param tutor: callable from the env's observation to an action of its space
+    :param scale: the correction's bound, a fraction of the half-range
+    """
+
+    def __init__(self, env, tutor, scale: float):
+        import gymnasium as gym
+
+        space = env.action_space
+        if not isinstance(space, gym.spaces.Box):
+            raise ValueError(f"tutor_use=residual needs Box actions, not {space}")
+        super().__init__(env)
+        self.tutor, self.scale = tutor, float(scale)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, space.shape, np.float32)
+        self._half = (space.high - space.low) / 2.0
+        self._obs = None
+
+    def __getattr__(self, name):  # the env's own attributes (its state, its rng_state, ...)
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(self.env, name)
+
+    def action(self, a) -> np.ndarray:
+        """The env's action for the agent's ``a``: the tutor's plus the bounded correction."""
+        space = self.env.action_space
+        base = np.asarray(self.tutor(self._obs), dtype=np.float64).reshape(space.shape)
+        corr = self.scale * self._half * np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
+        return np.clip(base + corr.reshape(space.shape), space.low, space.high).astype(space.dtype)
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        self._obs = obs
+        return obs, info
+
+    def step(self, a):
+        obs, r, terminated, truncated, info = self.env.step(self.action(a))
+        self._obs = obs
+        return obs, r, terminated, truncated, info

@@ -5,8 +5,11 @@ checkpoints (:mod:`ctrl_bench.run.protocol` for what it shares with the fast eng
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from ctrl_bench.agents.tutor_use import ResidualEnv, residual_scale
 from ctrl_bench.agents.tutor_use import make as make_use
 from ctrl_bench.checks import NumericalFault, import_object
 from ctrl_bench.run import protocol, records
@@ -122,6 +125,10 @@ def run_deep_session(
 
     use = make_use(a.tutor_use, a.omega, 1, spec.episodes * spec.steps, spec.steps,
                    getattr(sc, "goal_return", None))  # fmt: skip
+    scale = residual_scale(a.tutor_use)
+    if scale is not None:  # residual: the agent learns corrections of the tutor's action
+        env, eval_env = ResidualEnv(env, tutor, scale), ResidualEnv(eval_env, tutor, scale)
+        a, tutor = replace(a, omega=0.0), None
     model = build_model(a, env, tutor, model_seed, use)
     if spec.log_dir is not None:  # log=tensorboard: the library's own logger, as it trains
         from ctrl_bench.run.tblog import trainer_logger
