@@ -15,6 +15,7 @@ nav:
   - Studies: studies.md
   - Results layout: results.md
   - Interrupted runs and resume: resume.md
+  - Hyperparameter search: tuning.md
   - Performance: performance.md
   - Deviations and choices: deviations.md
 validation:
