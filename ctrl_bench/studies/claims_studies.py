@@ -1054,14 +1054,31 @@ def side_text(spec: Spec) -> str:
     return ""
 
 
+# the metrics in words (RULES.md 2.1), as the tables of the thesis name them
+METRIC_WORDS = {
+    "E_t_c": "E_t (none: E)",
+    "k_s_c": "k_s (none: N)",
+    "J_avg_t": "J_avg,t",
+    "J_greedy": "J^pi_g",
+    "e_s_over_xmax": "e_s/x_max (%)",
+    "J_late": "J_late (last E/10 episodes)",
+    "settle_s": "settling time (s; none: N dt)",
+    "first_settle_s": "that of episode 1",
+    "economic_cost_meur": "economic cost (M€)",
+    "max_hospitalized": "peak ICU patients",
+    "total_deaths": "total deaths",
+    "total_cases": "total cases",
+    "regions_over_capacity": "regions over ICU capacity",
+}
+
+
 def metric_text(spec: Spec) -> str:
-    if spec.kind == "U":
-        return spec.get("what", "")
-    if spec.kind == "P":
+    """The metric a test reads, in words."""
+    if spec.kind in ("U", "P"):
         return spec.get("what", spec.get("metric"))
-    m = spec.get("metric")
+    m = METRIC_WORDS.get(spec.get("metric"), spec.get("metric"))
     if spec.get("metric_b"):
-        return f"{m} / {spec.get('metric_b')}"
+        return f"{m} / {METRIC_WORDS.get(spec.get('metric_b'), spec.get('metric_b'))}"
     return m
 
 
