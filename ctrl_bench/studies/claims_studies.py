@@ -1336,7 +1336,8 @@ def _engine_diff(ctx: Context, spec: Spec, ref_data: str, read: str) -> str:
         lo, hi, _p, _n = _welch(f, r)
         d = float(f.mean() - r.mean())
         parts.append(
-            f"{label(ctx, (spec.data, row_id))} {metric}: {sig(d, sign=True)} "
+            f"{label(ctx, (spec.data, row_id))} {METRIC_WORDS.get(metric, metric)}: "
+            f"{sig(d, sign=True)} "
             f"[{sig(lo, sign=True)}, {sig(hi, sign=True)}]"
         )
     return "; ".join(parts)
