@@ -61,6 +61,7 @@ def test_the_built_in_studies_live_beside_their_scenarios():
     names = [n for n in registry.module_names() if n.startswith("ctrl_bench.")]
     assert names == [
         "ctrl_bench.studies.calibration_studies",
+        "ctrl_bench.studies.claims_studies",
         "ctrl_bench.studies.generic_studies",
         "ctrl_bench.scenarios.carracing_studies",
         "ctrl_bench.scenarios.epidemic_studies",
