@@ -14,6 +14,8 @@ overrides the command line takes, and its typed objects::
     spec = ctrl_bench.build_spec(cfg)
 """
 
+import sys
+
 __version__ = "0.1.0"
 
 _ALGORITHMS = {  # name -> module of the tutored off-policy classes
@@ -55,4 +57,32 @@ def _register_envs() -> None:
         )
 
 
-_register_envs()
+class _AfterGymnasium:
+    """An import hook that registers the envs right after gymnasium is first imported, so
+    that ``import ctrl_bench`` does not import gymnasium (and numpy) itself: the command line's
+    help and version start in a fraction of a second. Removed once it has fired."""
+
+    @classmethod
+    def find_spec(cls, name, path=None, target=None):
+        if name != "gymnasium":
+            return None
+        import importlib.util
+
+        sys.meta_path.remove(cls)
+        spec = importlib.util.find_spec(name)  # the finders after this one
+        loader = getattr(spec, "loader", None)
+        if loader is not None and hasattr(loader, "exec_module"):
+            execute = loader.exec_module
+
+            def exec_module(module):
+                execute(module)
+                _register_envs()
+
+            loader.exec_module = exec_module
+        return spec
+
+
+if "gymnasium" in sys.modules:
+    _register_envs()
+else:
+    sys.meta_path.insert(0, _AfterGymnasium)
