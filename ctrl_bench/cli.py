@@ -1,6 +1,8 @@
 """The ``ctrl-bench`` command line; the only module that knows Hydra.
 
-Bad input gets one line on stderr and exit code 2, before any work starts.
+Bad input gets one line on stderr and exit code 2, before any work starts. A command imports
+what it needs when it runs (Hydra, torch, the studies): ``--version``, ``--help`` and a bad
+argument import none of them (``bench/bench_cli.py``).
 """
 
 from __future__ import annotations
@@ -8,12 +10,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
+from ctrl_bench.paths import ConfNotFound, conf_dir
 from ctrl_bench.run.console import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_USAGE, fail  # noqa: F401
-from ctrl_bench.run.rundir import IGNORED_FOR_RESUME  # keys that cannot change records
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 GROUPS = ("env", "algo", "tutor", "experiment", "row")
 
 DESCRIPTION = """\
@@ -31,7 +33,8 @@ then build the thesis's tables and figures from the run folders.
   ctrl-bench table study --runs runs/cartpole              its table, any env
   ctrl-bench progress --runs runs/table5_9                 how far saved sessions got
 
-`ctrl-bench run --help` lists the config groups and keys (Hydra's help). Exit codes: 0 done,
+`ctrl-bench run --help` lists the config groups and keys (Hydra's help), and
+`eval "$(ctrl-bench run -sc install=bash)"` completes them with Tab in bash. Exit codes: 0 done,
 2 bad input or unusable run folder, 3 numerical fault, 130 interrupted (rerun to resume)."""
 # nodes whose keys are arguments (of a tutor's factory, of gymnasium.make, of an algorithm's
 # class): appending them (+key=...) is meaningful; so is appending a key that a config reads
@@ -45,7 +48,7 @@ def appendable() -> tuple[str, ...]:
     import re
 
     found = set()
-    for path in CONF_DIR.rglob("*.yaml"):
+    for path in _conf().rglob("*.yaml"):
         found |= set(re.findall(r"oc\.select:([A-Za-z_][\w.]*)", path.read_text()))
     return (*ARGUMENT_NODES, *sorted(found))
 
@@ -66,15 +69,31 @@ _HYDRA_VALUE_FLAGS = {
 }
 
 
+# the sweeper of every sweep (conf/hydra/sweeper/, hydra_plugins/ctrl_bench_sweeper): Hydra's
+# basic sweeper, but a job's overrides, and so its folder's name, keep a value as typed
+# (env.id=highway_env:highway-fast-v0, where the basic sweeper writes highway_env\:...)
+SWEEPER = "ctrl_bench"
+# Hydra's shell completion (-sc install=bash, and the query=bash the installed script makes)
+SHELL_COMPLETION = ("-sc", "--shell-completion")
+
+
 class UsageError(Exception):
     """Bad input: printed as one line, exit code 2."""
+
+
+def _conf() -> Path:
+    """The config folder (:func:`ctrl_bench.paths.conf_dir`); none found is bad input."""
+    try:
+        return conf_dir()
+    except ConfNotFound as e:
+        raise UsageError(str(e)) from None
 
 
 # --- run ---------------------------------------------------------------------------------------
 
 
 def group_options(group: str) -> list[str]:
-    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+    return sorted(p.stem for p in (_conf() / group).glob("*.yaml"))
 
 
 def _split_args(args: list[str]) -> tuple[list[str], bool]:
@@ -100,7 +119,7 @@ def _job_overrides(overrides: list[str]) -> list[list[str]]:
     try:
         parsed = OverridesParser.create().parse_overrides(overrides)
     except HydraException as e:
-        raise UsageError(str(e).splitlines()[0]) from None
+        raise UsageError(_unparsed(e)) from None
     for o in parsed:
         group = o.key_or_group.lstrip("+~")
         if group in GROUPS and not o.is_delete():
@@ -113,6 +132,28 @@ def _job_overrides(overrides: list[str]) -> list[list[str]]:
     return [list(job) for job in batches[0]] if batches else [[]]
 
 
+def _unparsed(e) -> str:
+    """One line for an override Hydra's grammar cannot read: the override, the character and
+    the quoting that reads it (Hydra's own words name neither)."""
+    import re
+
+    override = getattr(e, "override", None)
+    lines = str(e).splitlines()
+    if not override:
+        return lines[0]
+    key, eq, value = override.partition("=")
+    m = re.match(r"(LexerNoViableAltException: )", lines[0])
+    if m and len(lines) > 1 and "^" in lines[1]:  # the caret under the character
+        at = lines[1].index("^") - len(m.group(1))
+        what = repr(override[at]) if 0 <= at < len(override) else "a character"
+        quoted = f'{key}="{value}"' if eq else f'"{override}"'
+        return (
+            f"{override}: Hydra's override grammar cannot read {what} unquoted; quote the "
+            f"value (in the shell too): '{quoted}'"
+        )
+    return f"{override}: {lines[0]} (Hydra's override grammar)"
+
+
 def _compose(overrides: list[str], hydra_node: bool = False):
     import re
 
@@ -120,8 +161,9 @@ def _compose(overrides: list[str], hydra_node: bool = False):
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
+    config_dir = str(_conf())
     try:
-        with initialize_config_dir(version_base=None, config_dir=str(CONF_DIR)):
+        with initialize_config_dir(version_base=None, config_dir=config_dir):
             return compose("config", overrides=overrides, return_hydra_config=hydra_node)
     except (HydraException, OmegaConfBaseException) as e:
         msg = " ".join(str(e).split())
@@ -214,6 +256,8 @@ def _sweep_dirname_keys(jobs: list[list[str]], exclude: list[str]) -> list[str] 
     episodes, ...) name the folder when they are swept, so that no two jobs share one;
     keys that cannot change records are refused as sweep keys. None when nothing changes.
     """
+    from ctrl_bench.run.rundir import IGNORED_FOR_RESUME  # keys that cannot change records
+
     values: dict[str, set] = {}
     for job in jobs:
         for o in job:
@@ -250,13 +294,15 @@ def validate_overrides(args: list[str]) -> tuple[int, list[str]]:
     overrides, multirun = _split_args(args)
     first = _job_overrides(overrides)[0]
     head = _compose(first, hydra_node=True)
+    extra = []
     if multirun or str(head.hydra.mode).endswith("MULTIRUN"):  # a RunMode enum
         params = head.hydra.sweeper.get("params") or {}
+        if not any(_override_key(o) == "hydra/sweeper" for o in overrides):
+            extra.append(f"hydra/sweeper={SWEEPER}")  # folder names as the values are typed
         overrides = [f"{k}={v}" for k, v in params.items()] + overrides
     elif len(_job_overrides(overrides)) > 1:
         raise UsageError("a sweep (a=1,2) needs -m/--multirun")
     jobs = _job_overrides(overrides)
-    extra = []
     if len(jobs) > 1:
         exclude = list(head.hydra.job.config.override_dirname.exclude_keys)
         keep = _sweep_dirname_keys(jobs, exclude)
@@ -333,6 +379,8 @@ def _hydra_task(cfg) -> dict | None:
 
         die_with_parent(os.getppid())  # a job of a local sweep ends with the sweep
     command = ["ctrl-bench", "run", *hc.overrides.task]
+    if multirun:  # a sweep's job starts: its folder and budget, at once (under a pipe too)
+        print(f"{run_dir}: {_budget(spec)}", flush=True)
     if set_aside and runner.in_lockstep(spec):  # trained with the sweep's others, by the launcher
         # handed back through Hydra's own return path (the job's return_value)
         return {"spec": spec, "run_dir": run_dir, "config": plain, "command": command,
@@ -345,26 +393,74 @@ def _hydra_task(cfg) -> dict | None:
     return None
 
 
+def _budget(spec) -> str:
+    """A run's budget in a line: S x E x N (and the one session of a cluster's unit)."""
+
+    def n(count: int, what: str) -> str:
+        return f"{count} {what}{'s' * (count != 1)}"
+
+    one = f" (session {spec.session} only)" if spec.session is not None else ""
+    return (
+        f"starts, {n(spec.sessions, 'session')} x {n(spec.episodes, 'episode')} x "
+        f"{n(spec.steps, 'step')}{one}"
+    )
+
+
+def _hydra(argv: list[str]) -> None:
+    """Hand ``argv`` to Hydra's own command line (``hydra.main``), the task :func:`_hydra_task`;
+    ``argv[0]`` is the program's name as Hydra shows it (its help, its completion script)."""
+    import hydra
+
+    main = hydra.main(version_base=None, config_path=str(_conf()), config_name="config")(
+        _hydra_task
+    )
+    saved = sys.argv
+    sys.argv = argv
+    try:
+        main()
+    finally:
+        sys.argv = saved
+
+
+def cmd_complete(args: list[str]) -> int:
+    """Hydra's shell completion of ``ctrl-bench run``'s overrides: ``-sc install=bash`` prints
+    the script (``eval "$(ctrl-bench run -sc install=bash)"``); the script then asks
+    ``ctrl-bench -sc query=bash`` with the line typed so far in ``COMP_LINE``. A line still on
+    the command's name is completed with the commands; one of ``run`` goes to Hydra without
+    the word ``run`` (Hydra reads every word after the program's name as an override)."""
+    import os
+    import re
+
+    line = os.environ.get("COMP_LINE")
+    if any(a.startswith("query=") for a in args):
+        if line is None:
+            fail("-sc query=SHELL is what the completion script asks, with the line in "
+                 "COMP_LINE; install it: eval \"$(ctrl-bench run -sc install=bash)\"")  # fmt: skip
+        words = line.split()
+        if len(words) < 2 or (len(words) == 2 and not line[-1:].isspace()):
+            word = words[1] if len(words) == 2 else ""
+            sep = "\n" if "query=fish" in args else " "  # as Hydra's fish and bash queries
+            print(sep.join(name for name in SUBCOMMANDS if name.startswith(word)))
+            return 0
+        if words[1] != "run":  # the other commands' arguments: the shell's own (file names)
+            return 0
+        os.environ["COMP_LINE"] = re.sub(r"^(\s*\S+)\s+run(?=\s|$)", r"\1", line, count=1)
+    _hydra(["ctrl-bench", *args])  # the script names the program: `complete ... ctrl-bench`
+    return 0
+
+
 def cmd_run(args: list[str]) -> int:
     import signal
 
-    import hydra
-
+    if any(a in SHELL_COMPLETION for a in args):  # Hydra's, before any check of overrides
+        return cmd_complete(args)
     old = signal.signal(signal.SIGTERM, _sigterm)  # until the runner holds a folder, too
     try:
         try:
             _, extra = validate_overrides(args)
+            _hydra(["ctrl-bench run", *args, *extra])
         except UsageError as e:
             fail(str(e))
-        main = hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")(
-            _hydra_task
-        )
-        saved = sys.argv
-        sys.argv = ["ctrl-bench run", *args, *extra]
-        try:
-            main()
-        finally:
-            sys.argv = saved
     except KeyboardInterrupt:
         print(
             "ctrl-bench: interrupted; finished sessions are saved: rerun the same command to "
@@ -384,6 +480,14 @@ def _sigterm(signum, frame):
 # --- table and plot ----------------------------------------------------------------------------
 
 
+def _runs_folder(runs: Path) -> None:
+    """``--runs`` names a folder: a file, or nothing, is one line saying which."""
+    if runs.is_file():
+        fail(f"--runs {runs}: is a file, not a folder; name the folder the runs are in")
+    if not runs.is_dir():
+        fail(f"--runs {runs}: no such directory")
+
+
 def _emit(text: str, output: Path | None) -> int:
     """Write a command's text to ``output`` (atomically), or to stdout without one."""
     from ctrl_bench import io
@@ -401,6 +505,7 @@ def _emit(text: str, output: Path | None) -> int:
 def cmd_table(ns: argparse.Namespace) -> int:
     from ctrl_bench import tables
 
+    _runs_folder(ns.runs)
     if ns.output is not None and ns.output.is_dir():
         fail(f"--output {ns.output}: is a folder; name a file")
     try:  # every study takes every option and reads the ones that apply to it
@@ -420,6 +525,7 @@ def cmd_table(ns: argparse.Namespace) -> int:
 def cmd_plot(ns: argparse.Namespace) -> int:
     from ctrl_bench import plots, tables
 
+    _runs_folder(ns.runs)
     if ns.output is not None:
         formats = _image_formats()
         suffix = ns.output.suffix.lstrip(".").lower()
@@ -454,8 +560,7 @@ def _image_formats() -> dict:
 def cmd_progress(ns: argparse.Namespace) -> int:
     from ctrl_bench.run import RunDirError, session_progress
 
-    if not ns.runs.is_dir():
-        fail(f"--runs {ns.runs}: no such directory")
+    _runs_folder(ns.runs)
     if ns.block < 1:
         fail(f"--block {ns.block}: must be a positive number of episodes")
     try:
@@ -482,8 +587,7 @@ def cmd_eval(ns: argparse.Namespace) -> int:
     from ctrl_bench.run import RunDirError
     from ctrl_bench.run import evaluate as ev
 
-    if not ns.runs.is_dir():
-        fail(f"--runs {ns.runs}: no such directory")
+    _runs_folder(ns.runs)
     if ns.episodes < 0:
         fail(f"--episodes {ns.episodes}: must be 0 or more")
     if ns.video is not None and ns.video.suffix.lower() != ".mp4":
@@ -501,6 +605,7 @@ def cmd_eval(ns: argparse.Namespace) -> int:
 def cmd_report(ns: argparse.Namespace) -> int:
     from ctrl_bench import io, report, tables
 
+    _runs_folder(ns.runs)
     output = ns.output if ns.output is not None else ns.runs / "report.html"
     if output.is_dir():
         fail(f"--output {output}: is a folder; name a file")
@@ -540,29 +645,23 @@ def cmd_calibrate(ns: argparse.Namespace) -> int:
     return _emit(text, ns.output)
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] == "run":
-        return cmd_run(argv[1:])
+# --- the commands --------------------------------------------------------------------------
+# Each command: its one-line help, the function adding its arguments to its parser (called only
+# for the command given, so that a command's help may import what it lists: the studies) and
+# the function running it. `run` takes its arguments unparsed (Hydra's overrides).
 
-    from ctrl_bench import __version__
+
+def _table_arguments(t: argparse.ArgumentParser) -> None:
     from ctrl_bench.studies import registry
 
-    ap = argparse.ArgumentParser(
-        prog="ctrl-bench",
-        description=DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    ap.add_argument("--version", action="version", version=f"ctrl-bench {__version__}")
-    sub = ap.add_subparsers(dest="command", required=True)
-    sub.add_parser("run", help="train: ctrl-bench run [-m] KEY=VALUE ... (Hydra overrides)")
-    t = sub.add_parser(
+    t.epilog = registry.describe_studies()
+    t.add_argument(
         "table",
-        help="build a study's table (a thesis table, ...) from run directories",
-        epilog=registry.describe_studies(),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        nargs="?",
+        default="study",
+        choices=registry.study_keys(),
+        help="the study (listed below; default: study, any runs' table)",
     )
-    t.add_argument("table", choices=registry.study_keys(), help="the study (listed below)")
     t.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     t.add_argument("--format", choices=["md", "tex", "csv"], default="md")
     t.add_argument("--paper", action="store_true", help="add the thesis's printed values")
@@ -575,12 +674,12 @@ def main(argv: list[str] | None = None) -> int:
         "P(better), Kaplan-Meier medians and power (full, the default); the CSV has them all",
     )
     t.add_argument("--output", "-o", type=Path, help="write to this file instead of stdout")
-    p = sub.add_parser(
-        "plot",
-        help="draw a study's figure from run directories",
-        epilog=registry.describe_figures(),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+
+
+def _plot_arguments(p: argparse.ArgumentParser) -> None:
+    from ctrl_bench.studies import registry
+
+    p.epilog = registry.describe_figures()
     p.add_argument("figure", choices=registry.figure_keys(), help="the figure (listed below)")
     p.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
     p.add_argument("--output", "-o", type=Path, help="PNG file (default: fig<N>.png in --runs)")
@@ -591,22 +690,22 @@ def main(argv: list[str] | None = None) -> int:
         help="learning curves: mean ± std across sessions (std, the default) or a 95%% "
         "bootstrap interval of the mean across sessions (ci)",
     )
-    g = sub.add_parser("progress", help="how far saved sessions got (finished or checkpointed)")
+
+
+def _progress_arguments(g: argparse.ArgumentParser) -> None:
     g.add_argument("--runs", type=Path, default=Path("."), help="directory searched for runs")
     g.add_argument("--block", type=int, default=25, help="episodes per mean return (25)")
-    r = sub.add_parser(
-        "report",
-        help="one self-contained HTML page: every table, figure and run under --runs",
-        epilog=registry.describe_studies(),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+
+
+def _report_arguments(r: argparse.ArgumentParser) -> None:
+    from ctrl_bench.studies import registry
+
+    r.epilog = registry.describe_studies()
     r.add_argument("--runs", required=True, type=Path, help="directory searched for runs")
     r.add_argument("--output", "-o", type=Path, help="HTML file (default: report.html in --runs)")
-    e = sub.add_parser(
-        "eval",
-        help="load a run's saved agents: replay their greedy rollout beside the recorded "
-        "control metrics, play more episodes, record a video",
-    )
+
+
+def _eval_arguments(e: argparse.ArgumentParser) -> None:
     e.add_argument("--runs", required=True, type=Path, help="a run folder (its config.yaml)")
     e.add_argument("--session", type=int, help="only this session (default: every one)")
     e.add_argument("--episodes", type=int, default=0, help="more episodes per session (0)")
@@ -616,8 +715,9 @@ def main(argv: list[str] | None = None) -> int:
         help="those episodes greedy (default: the policy's own exploration, no tutor)",
     )
     e.add_argument("--video", type=Path, help="record one episode of the first session (.mp4)")
-    c = sub.add_parser("calibrate", help="train a declared grid of settings, score it against "
-                       "the thesis's rows (conf/calibration/)")  # fmt: skip
+
+
+def _calibrate_arguments(c: argparse.ArgumentParser) -> None:
     cs = c.add_subparsers(dest="action", required=True)
     cr = cs.add_parser("run", help="train every point (resumes an existing --out)")
     cr.add_argument("--grid", required=True, type=Path, help="grid file, conf/calibration/*.yaml")
@@ -638,18 +738,81 @@ def main(argv: list[str] | None = None) -> int:
     cb.add_argument("--grid", required=True, type=Path)
     cb.add_argument("--results", required=True, type=Path, help="a calibration CSV")
     cb.add_argument("--rank", type=int, default=1, help="1: the best, 2: the runner-up, ...")
-    ns = ap.parse_args(argv)
-    if ns.command == "calibrate":
-        return cmd_calibrate(ns)
-    if ns.command == "report":
-        return cmd_report(ns)
-    if ns.command == "table":
-        return cmd_table(ns)
-    if ns.command == "progress":
-        return cmd_progress(ns)
-    if ns.command == "eval":
-        return cmd_eval(ns)
-    return cmd_plot(ns)
+
+
+@dataclasses.dataclass(frozen=True)
+class Subcommand:
+    """A command of ``ctrl-bench``: ``arguments`` adds its options to its parser (None: it
+    takes its arguments unparsed, as ``run`` passes Hydra's overrides on), ``run`` runs it
+    (with the parsed namespace, or the unparsed arguments)."""
+
+    help: str
+    run: Callable
+    arguments: Callable[[argparse.ArgumentParser], None] | None = None
+
+
+SUBCOMMANDS = {
+    "run": Subcommand("train: ctrl-bench run [-m] KEY=VALUE ... (Hydra overrides)", cmd_run),
+    "table": Subcommand(
+        "build a study's table (a thesis table, ...) from run directories",
+        cmd_table,
+        _table_arguments,
+    ),
+    "plot": Subcommand("draw a study's figure from run directories", cmd_plot, _plot_arguments),
+    "progress": Subcommand(
+        "how far saved sessions got (finished or checkpointed)", cmd_progress, _progress_arguments
+    ),
+    "report": Subcommand(
+        "one self-contained HTML page: every table, figure and run under --runs",
+        cmd_report,
+        _report_arguments,
+    ),
+    "eval": Subcommand(
+        "load a run's saved agents: replay their greedy rollout beside the recorded control "
+        "metrics, play more episodes, record a video",
+        cmd_eval,
+        _eval_arguments,
+    ),
+    "calibrate": Subcommand(
+        "train a declared grid of settings, score it against the thesis's rows (conf/calibration/)",
+        cmd_calibrate,
+        _calibrate_arguments,
+    ),
+}
+
+
+def parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser, with the arguments of ``command`` only (the others' are not
+    needed to parse it, and listing the studies imports them)."""
+    from ctrl_bench import __version__
+
+    ap = argparse.ArgumentParser(
+        prog="ctrl-bench",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument("--version", action="version", version=f"ctrl-bench {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True)
+    for name, c in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=c.help, formatter_class=argparse.RawDescriptionHelpFormatter)
+        if name == command and c.arguments is not None:
+            c.arguments(p)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] in SHELL_COMPLETION:  # the completion script's query
+            return cmd_complete(argv)
+        command = next((a for a in argv if not a.startswith("-")), None)
+        chosen = SUBCOMMANDS.get(command)
+        if chosen is not None and chosen.arguments is None and argv[0] == command:
+            return chosen.run(argv[1:])
+        ns = parser(command).parse_args(argv)
+        return SUBCOMMANDS[ns.command].run(ns)
+    except (UsageError, ConfNotFound) as e:  # no config folder, say
+        fail(str(e))
 
 
 if __name__ == "__main__":
