@@ -740,6 +740,12 @@ def _calibrate_arguments(c: argparse.ArgumentParser) -> None:
     cb.add_argument("--rank", type=int, default=1, help="1: the best, 2: the runner-up, ...")
 
 
+def _tune():
+    from ctrl_bench import tune
+
+    return tune
+
+
 @dataclasses.dataclass(frozen=True)
 class Subcommand:
     """A command of ``ctrl-bench``: ``arguments`` adds its options to its parser (None: it
@@ -772,6 +778,11 @@ SUBCOMMANDS = {
         "metrics, play more episodes, record a video",
         cmd_eval,
         _eval_arguments,
+    ),
+    "tune": Subcommand(
+        "hyperparameter search with Optuna: each trial a run folder, the study in a database",
+        lambda ns: _tune().main(ns),
+        lambda p: _tune().arguments(p),
     ),
     "calibrate": Subcommand(
         "train a declared grid of settings, score it against the thesis's rows (conf/calibration/)",

@@ -1128,9 +1128,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "tune",
         help="hyperparameter search with Optuna: each trial a run folder, the study in a database",
-        description=HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    arguments(p)
+    return p
+
+
+def arguments(p: argparse.ArgumentParser) -> None:
+    """The ``tune`` subcommand's description and flags, on its parser ``p``."""
+    p.description = HELP
     p.add_argument("--space", type=Path, help="space file: config keys -> distributions")
     p.add_argument("--study", required=True, help="the study's name (an existing one resumes)")
     p.add_argument(
@@ -1167,7 +1173,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--report", action="store_true", help="write <out>/tune.html and print its path")
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="Hydra overrides of the run")
-    return p
 
 
 def main(ns: argparse.Namespace) -> int:

@@ -248,3 +248,12 @@ def test_the_example_space_files_compose():
         base = [w for w in words if "=" in w and not w.startswith("-")]
         assert f"algo={algo}" in base and "env.id=CartPole-v1" in base
         tune._check_base(tune.load_space(path), *tune._base(None, base, 1))
+
+
+def test_the_command_line_runs_tune(cli, tmp_path):
+    """``ctrl-bench tune`` is wired into the command line: a bad space is one line, exit 2."""
+    space = tmp_path / "bad.yaml"
+    space.write_text("omega: {type: float, low: 0.5, high: 0.1}\n")
+    proc = cli("tune", "--space", space, "--study", "s", "--out", tmp_path / "t", "env=pendulum")
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+    assert "low" in proc.stderr
