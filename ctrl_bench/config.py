@@ -22,6 +22,7 @@ from ctrl_bench.checks import (  # noqa: F401 - ConfigError re-exported: the con
     real,
 )
 from ctrl_bench.design import Design, DesignError, minimal_performance_design
+from ctrl_bench.run.rundir import out_problem
 from ctrl_bench.run.specs import ENGINES, CustomAgent, DeepAgent, RunSpec, TabularAgent
 from ctrl_bench.tutors import TutorSpec
 
@@ -157,7 +158,7 @@ def _validated(cfg: dict):
     integer(cfg, "jobs", 1, optional=True)
     integer(cfg, "session", 0, cfg["sessions"] - 1, optional=True)
     integer(cfg, "checkpoint_every", 0)
-    _check_memory(cfg)
+    _check_memory(cfg, sc)
     if not isinstance(get(cfg, "fresh"), bool):
         raise ConfigError("fresh", cfg["fresh"], "true or false")
     if not isinstance(cfg.get("save_model", False), bool):
@@ -173,6 +174,8 @@ def _validated(cfg: dict):
     out = get(cfg, "out")
     if not isinstance(out, str) or not out:
         raise ConfigError("out", out, "a directory path")
+    if (why := out_problem(out)) is not None:  # found before Hydra or the runner creates it
+        raise ConfigError("out", out, why)
     if algo.family == "deep":
         _validate_deep(cfg, algo)
     elif algo.family == "agent":
@@ -235,11 +238,36 @@ def _size(n: float) -> str:
     return f"{n:.1f} PB"
 
 
-def _check_memory(cfg: dict) -> None:
-    """Refuse a run whose records alone would not fit in half of this machine's memory."""
+def _workers(cfg: dict) -> int:
+    """The sessions a run of ``cfg`` trains at once: ``jobs`` (one per core without it),
+    clamped to the cores and to its sessions."""
+    from ctrl_bench.run.pool import usable_cores
+
+    cores = usable_cores()
+    sessions = 1 if cfg.get("session") is not None else cfg["sessions"]
+    jobs = cfg.get("jobs") or cores
+    return max(1, min(jobs, cores, sessions))
+
+
+def _check_memory(cfg: dict, sc=None) -> None:
+    """Refuse a run whose records alone, or what its scenario says it needs at its peak
+    (``sc.memory_need(cfg, workers)``: bytes and the key that sets them), would not fit in
+    half of this machine's memory."""
     have = memory_bytes()
     if have is None:
         return
+    own = getattr(sc, "memory_need", None)
+    if callable(own):
+        workers = _workers(cfg)
+        need, key = own(cfg, workers)
+        if need > have / 2:
+            raise ConfigError(
+                key,
+                get(cfg, key),
+                f"the run would need about {_size(need)} of memory, more than half of this "
+                f"machine's {_size(have)} ({key}={get(cfg, key)}, sessions={cfg['sessions']}, "
+                f"{workers} at once)",
+            )
     sessions = 1 if cfg.get("session") is not None else cfg["sessions"]
     per_episode = cfg["episodes"] * EPISODE_BYTES
     per_rollout = (cfg["steps"] + 1) * STEP_BYTES

@@ -98,10 +98,15 @@ def _why(e: BaseException) -> str:
 def _torch_load(f: IO[bytes], name: str | Path, require=("training", "e")) -> dict:
     """``torch.load`` with weights only and :data:`ALLOWED_NUMPY`; a state dict with the keys
     ``require`` (by default those this module reads), or :class:`CheckpointError`."""
+    import warnings
+
     import torch
 
     try:
-        with torch.serialization.safe_globals(list(ALLOWED_NUMPY)):
+        with torch.serialization.safe_globals(list(ALLOWED_NUMPY)), warnings.catch_warnings():
+            # a plain pickle of another protocol: torch warns before it refuses it, and the
+            # refusal below is the one line the user gets
+            warnings.filterwarnings("ignore", "Detected pickle protocol", UserWarning)
             state = torch.load(f, weights_only=True, map_location="cpu")
     except Exception as e:  # noqa: BLE001 - refused, torn or foreign: whatever torch raises
         why = _why(e)

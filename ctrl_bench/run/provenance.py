@@ -42,17 +42,78 @@ def now() -> _dt.datetime:
     return _dt.datetime.now(_dt.timezone.utc)
 
 
+DAMAGED = ".damaged-"  # a record that does not parse is kept as NAME.damaged-STAMP
+
+
+def read_record(path: Path) -> dict | None:
+    """A JSON record (run.json) as a dict; None when absent, unreadable or damaged. Reads
+    only: :func:`load_record` sets a damaged one aside."""
+    try:
+        rec = json.loads(Path(path).read_bytes().decode("utf-8"))
+    except (OSError, ValueError):
+        return None
+    return rec if isinstance(rec, dict) else None
+
+
+def load_record(path: Path) -> dict | None:
+    """A JSON record (run.json, a calibration's record) to be rewritten: None when absent.
+
+    One that does not parse as a JSON object with a list of ``history`` is not overwritten
+    with its history lost unseen: it is moved aside to ``NAME.damaged-STAMP`` beside it, with
+    one warning line, and None is returned (the new record starts a new history). Call it
+    holding the lock of what it records.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        return None
+    except OSError as e:
+        _warn(f"{path} cannot be read ({e.strerror or type(e).__name__}): it is replaced")
+        return None
+    try:
+        rec = json.loads(data.decode("utf-8"))
+        why = None if isinstance(rec, dict) else f"a JSON {type(rec).__name__}, not an object"
+        if why is None and not isinstance(rec.get("history", []), list):
+            why = "its history is not a list"
+    except ValueError as e:
+        why = " ".join(str(e).split())[:80] or type(e).__name__
+    if why is None:
+        return rec
+    stamp = now().strftime("%Y%m%dT%H%M%SZ")
+    aside = path.with_name(f"{path.name}{DAMAGED}{stamp}")
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = path.with_name(f"{path.name}{DAMAGED}{stamp}-{n}")
+    try:
+        os.replace(path, aside)
+    except OSError as e:
+        _warn(f"{path} does not parse ({why}) and cannot be kept aside "
+              f"({e.strerror or type(e).__name__}): it is replaced")  # fmt: skip
+        return None
+    _warn(
+        f"{path} does not parse ({why}): kept as {aside}; the invocations it recorded are "
+        "not in the new record's history"
+    )
+    return None
+
+
+def _warn(message: str) -> None:
+    import sys
+
+    print(f"ctrl-bench: warning: {message}", file=sys.stderr, flush=True)
+
+
 def earlier_runs(path: Path) -> list[dict]:
     """The provenance of the earlier invocations over this run directory (its run.json).
 
     Call it holding the folder's lock: an invocation recorded as still running is then one
-    that was killed (its status becomes ``killed``).
+    that was killed (its status becomes ``killed``). A run.json that does not parse is kept
+    aside with a warning (:func:`load_record`).
     """
-    try:
-        old = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return []
-    if not isinstance(old, dict):
+    old = load_record(path)
+    if old is None:
         return []
     last = {k: old.get(k) for k in HISTORY_KEYS if k in old or k != "status"}
     if last.get("status") == "running":

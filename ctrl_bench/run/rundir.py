@@ -102,28 +102,31 @@ class RunDirError(ValueError):
     file that is not this run's): refused, one line, exit code 2."""
 
 
-class RunLock:
-    """Hold ``run_dir`` for this process: ``with RunLock(run_dir): ...``.
+class FileLock:
+    """Hold the lock file ``path`` for this process (``with FileLock(...): ...``): an OS lock
+    (``fcntl.flock``), with the holder's PID, host and command written inside.
 
-    :raises RunDirError: another live process holds the folder (the message names it), or
-        the folder cannot be created or written
+    :param name: the thing held, as a second process is told (``RUN``, ``FILE.csv``)
+    :param what: the argument that named it, for a failure to write (``out=RUN``)
+    :param refusal: what a second process is told to do, after the holder is named
+    :raises RunDirError: another live process holds it (the message names the holder), or
+        the lock file cannot be created or written
     """
 
-    def __init__(self, run_dir: Path, command: list[str] | None = None):
-        self.run_dir = Path(run_dir)
-        self.command = command
+    def __init__(self, path: Path, command, name: str, what: str, refusal: str):
+        self.path, self.command, self.name = Path(path), command, name
+        self.what, self.refusal = what, refusal
         self.fd: int | None = None
 
-    def __enter__(self) -> RunLock:
+    def __enter__(self):
         import fcntl
 
-        path = self.run_dir / LOCK_FILE
         try:
-            self.run_dir.mkdir(parents=True, exist_ok=True)
-            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as e:
             raise RunDirError(
-                f"out={self.run_dir}: cannot create or write the run folder ({_reason(e)})"
+                f"{self.what}: cannot create or write the folder ({_reason(e)})"
             ) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -131,9 +134,7 @@ class RunLock:
             holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "unknown"
             os.close(fd)
             raise RunDirError(
-                f"{self.run_dir} is in use by another ctrl-bench process ({holder}): one "
-                "process trains a run folder at a time; wait for it or stop it, or choose "
-                "another out="
+                f"{self.name} is in use by another ctrl-bench process ({holder}): {self.refusal}"
             ) from None
         now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         cmd = " ".join(self.command) if self.command else "ctrl-bench"
@@ -144,9 +145,7 @@ class RunLock:
             )
         except OSError as e:
             os.close(fd)
-            raise RunDirError(
-                f"out={self.run_dir}: cannot write its lock file ({_reason(e)})"
-            ) from None
+            raise RunDirError(f"{self.what}: cannot write its lock file ({_reason(e)})") from None
         self.fd = fd
         return self
 
@@ -155,6 +154,110 @@ class RunLock:
             os.ftruncate(self.fd, 0)
             os.close(self.fd)  # closing drops the lock
             self.fd = None
+
+
+class RunLock(FileLock):
+    """Hold ``run_dir`` for this process: ``with RunLock(run_dir): ...``.
+
+    A folder that exists and is not a run folder (:func:`check_run_folder`) is refused before
+    anything is written in it.
+
+    :raises RunDirError: another live process holds the folder (the message names it), the
+        folder holds files no run writes, or it cannot be created or written
+    """
+
+    def __init__(self, run_dir: Path, command: list[str] | None = None):
+        self.run_dir = Path(run_dir)
+        super().__init__(
+            self.run_dir / LOCK_FILE,
+            command,
+            str(self.run_dir),
+            f"out={self.run_dir}",
+            "one process trains a run folder at a time; wait for it or stop it, or choose "
+            "another out=",
+        )
+
+    def __enter__(self) -> RunLock:
+        check_run_folder(self.run_dir)
+        return super().__enter__()
+
+
+# what a run folder may hold besides RUN_FILES: its lock, sessions/, log=tensorboard's logs, the
+# sweep record Hydra writes where a sweep's one job is its root, a .hydra/ where hydra is
+# asked for one, the wall times results/reproduce_*.sh append, and (matched below) the copies
+# of a damaged run.json (provenance.DAMAGED) and the temp files of atomic writes
+RUN_FOLDER_EXTRAS = (LOCK_FILE, SESSIONS_DIR, "tensorboard", "multirun.yaml", ".hydra",
+                     "wall.txt")  # fmt: skip
+_DAMAGED = re.compile(r"^run\.json\.damaged-[\w.+-]+$")
+
+
+def check_run_folder(run_dir: Path) -> None:
+    """Refuse a folder that exists, holds no ``config.yaml`` and holds files a run never
+    writes (``out=/``, a home folder, a sweep's root): it is not a run folder, and a run
+    would mix its files with what is there.
+
+    :raises RunDirError: naming a few of the foreign entries
+    """
+    run_dir = Path(run_dir)
+    try:
+        if not run_dir.is_dir() or (run_dir / "config.yaml").exists():
+            return
+        names = sorted(p.name for p in run_dir.iterdir())
+    except OSError:
+        return  # RunLock says why it cannot use it
+    known = {*RUN_FILES, *RUN_FOLDER_EXTRAS}
+    foreign = [n for n in names if n not in known and not _TEMP.match(n) and not _DAMAGED.match(n)]
+    if foreign:
+        more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
+        shown = ", ".join(foreign[:3]) + more
+        raise RunDirError(
+            f"out={run_dir} is not allowed: it is not a run folder (no config.yaml) and holds "
+            f"{shown}; a run needs a new or empty folder, or one a run made"
+        )
+
+
+def out_problem(out: str) -> str | None:
+    """Why the path ``out`` cannot be a folder to create and write in, found without creating
+    anything: a symbolic-link loop, a link to nothing, a name longer than the file system
+    takes; None when none of these."""
+    import errno
+
+    path = Path(out).absolute()
+    try:
+        path.stat()
+        return None
+    except FileNotFoundError:
+        pass
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            return "a symbolic-link loop (Too many levels of symbolic links)"
+        if e.errno == errno.ENAMETOOLONG:
+            return _too_long(path)
+        return None  # the caller's probe says what else is wrong
+    if path.is_symlink():
+        return f"a symbolic link to nothing ({os.readlink(path)} does not exist)"
+    return _too_long(path, found_only=True)
+
+
+def _too_long(path: Path, found_only: bool = False) -> str | None:
+    """The first name in ``path`` longer than its file system takes, in words."""
+    base = path
+    while not os.path.isdir(base) and base != base.parent:  # no OSError, whatever the name
+        base = base.parent
+    try:
+        name_max = os.pathconf(base, "PC_NAME_MAX")
+        path_max = os.pathconf(base, "PC_PATH_MAX")
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    for part in path.parts:
+        if len(os.fsencode(part)) > name_max:
+            return (
+                f"a name in it is too long for the file system ({len(part)} characters, at "
+                f"most {name_max}: {part[:20]}...)"
+            )
+    if len(os.fsencode(str(path))) >= path_max:
+        return f"the path is too long for the file system (at most {path_max - 1} bytes)"
+    return None if found_only else "a name in it is too long for the file system"
 
 
 def _reason(e: OSError) -> str:

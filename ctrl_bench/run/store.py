@@ -9,6 +9,7 @@ The folder's lock, its file names and the sessions' fingerprints are
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 from pathlib import Path
@@ -17,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from ctrl_bench import io
-from ctrl_bench.run import checkpoints, records, rundir
+from ctrl_bench.run import checkpoints, provenance, records, rundir
 from ctrl_bench.run.provenance import git_commit, machine, now
 from ctrl_bench.run.rundir import IGNORED_FOR_RESUME, MISSING, SESSIONS_DIR, RunDirError
 from ctrl_bench.run.specs import RunSpec
@@ -65,10 +66,12 @@ def load_session(
     """A finished session's raw arrays, or None when absent or damaged (redo it).
 
     A file carrying another fingerprint than ``fingerprint`` was made by another config or
-    seed: refused. A file without one (written before fingerprints) is taken when its shape
-    fits, the run folder's config having matched already.
+    seed: refused. A file without one is taken, when its shape fits (the run folder's config
+    having matched already), only where it may have been written before fingerprints
+    (:func:`unfingerprinted_refusal`).
 
-    :raises RunDirError: the file belongs to another config or seed
+    :raises RunDirError: the file belongs to another config or seed, or it has no
+        fingerprint where every session file should have one
     """
     path = session_path(run_dir, session)
     if not path.exists():
@@ -82,6 +85,10 @@ def load_session(
         return None
     if found is not None and fingerprint is not None and found != fingerprint:
         raise RunDirError(foreign_session(path, found, fingerprint))
+    if found is None and fingerprint is not None:
+        refusal = unfingerprinted_refusal(path, Path(run_dir))
+        if refusal is not None:
+            raise RunDirError(refusal)
     if not spec.scenario.fits(raw, spec):
         warn(f"{path} does not fit this run's shape: session {session} is trained again")
         return None
@@ -164,6 +171,71 @@ def session_fingerprint(run_dir: Path, session: int) -> str | None:
         return None
 
 
+def unfingerprinted_refusal(path: Path, run_dir: Path) -> str | None:
+    """Why a session file or checkpoint without a fingerprint is not taken; None when it is.
+
+    Every version since fingerprints writes one in every session file, and records each
+    invocation in run.json with a ``status`` (the versions before wrote neither). So a file
+    without one is taken only if it is older than the first invocation run.json records with
+    a status, or, where run.json records none (a folder of an older version, or none at all:
+    the committed car-racing sessions), if no session file of the folder carries one.
+    """
+    import datetime as _dt
+
+    record = provenance.read_record(Path(run_dir) / "run.json")
+    entries = [record, *(record.get("history") or [])] if isinstance(record, dict) else []
+    starts = []
+    for e in entries:
+        if isinstance(e, dict) and "status" in e:
+            try:
+                starts.append(_dt.datetime.fromisoformat(str(e.get("started"))).timestamp())
+            except ValueError:
+                starts.append(-np.inf)  # a status without a start: no file can be older
+    if starts:
+        first = min(starts)
+        try:
+            if path.stat().st_mtime < first:
+                return None
+        except OSError:
+            return None  # gone meanwhile: nothing is taken from it
+        since = (
+            _dt.datetime.fromtimestamp(first, _dt.timezone.utc).isoformat(timespec="seconds")
+            if np.isfinite(first)
+            else "its start"
+        )
+        why = f"written after this folder was first run by a version that writes one ({since})"
+    elif not _fingerprinted(Path(run_dir) / SESSIONS_DIR):
+        return None
+    else:
+        why = "and other session files of this folder have one"
+    return (
+        f"{path} has no fingerprint, {why}: it is not this run's; move it away, or add fresh=true"
+    )
+
+
+def _fingerprinted(folder: Path) -> bool:
+    """Whether any finished session file in ``folder`` carries a fingerprint."""
+    try:
+        stamp = folder.stat().st_mtime_ns
+    except OSError:
+        return False
+    return _fingerprinted_at(str(folder), stamp)
+
+
+@functools.lru_cache(maxsize=64)
+def _fingerprinted_at(folder: str, stamp: int) -> bool:
+    """:func:`_fingerprinted`, once per state of the folder (``stamp``: its mtime), so that
+    a folder of many files without fingerprints is read once, not once per file."""
+    for path in sorted(Path(folder).glob("session_*.npz")):
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                if "fingerprint" in z.files:
+                    return True
+        except Exception:  # noqa: BLE001, S112 - damaged: load_session says so when it reads it
+            continue
+    return False
+
+
 def foreign_session(path: Path, found: str, expected: str) -> str:
     return (
         f"{path} was made by another config or seed than this run's (its fingerprint "
@@ -207,6 +279,10 @@ class Store:
         found = state.get("fingerprint")
         if found is not None and fingerprint is not None and found != fingerprint:
             raise RunDirError(foreign_session(path, found, fingerprint))
+        if found is None and fingerprint is not None:
+            refusal = unfingerprinted_refusal(path, Path(path).parent.parent)
+            if refusal is not None:
+                raise RunDirError(refusal)
         if tuple(state.get("shape", ())) != (spec.episodes, records.N_OUT):
             warn(f"{path} does not fit this run's shape: the session starts over")
             return None
