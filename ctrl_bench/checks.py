@@ -76,9 +76,16 @@ def real(cfg, key, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False, opti
 
 
 def choice(cfg, key, allowed):
+    """One of ``allowed`` (strings, numbers or both); a bool is none of them (true is not 1),
+    nor is a list."""
     v = get(cfg, key)
-    if v not in allowed:
-        raise ConfigError(key, v, "one of " + ", ".join(sorted(allowed)))
+    try:
+        ok = v in allowed and (isinstance(v, bool) == any(isinstance(a, bool) for a in allowed))
+    except TypeError:  # unhashable: a list, a mapping
+        ok = False
+    if not ok:
+        order = sorted(allowed, key=lambda a: (0, a, "") if is_real(a) else (1, 0, str(a)))
+        raise ConfigError(key, v, "one of " + ", ".join(map(show, order)))
 
 
 def is_matrix(K, rows: int, cols: int) -> bool:

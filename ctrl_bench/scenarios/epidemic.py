@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from ctrl_bench.agents.catalog import of_config
-from ctrl_bench.checks import ConfigError, choice, integer, real
+from ctrl_bench.checks import ConfigError, choice, integer, is_int, is_real, real
 from ctrl_bench.scenarios.base import Scenario
 
 # constants of the model (ctrl_bench/data/epidemic/README.md)
@@ -480,8 +480,14 @@ class ItalyEpidemicEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, params="identified", days=365, cost_weight=0.0, flux_factor=0.3):
-        if params not in PARAMETER_SETS:
+        if not isinstance(params, str) or params not in PARAMETER_SETS:
             raise ValueError(f"params={params!r}: one of {sorted(PARAMETER_SETS)}")
+        if not is_int(days) or days < 2:
+            raise ValueError(f"days={days!r}: an integer >= 2 (the horizon; a year is 365)")
+        if not is_real(cost_weight) or cost_weight < 0:
+            raise ValueError(f"cost_weight={cost_weight!r}: a finite number >= 0")
+        if not is_real(flux_factor) or not 0.0 <= flux_factor <= 1.0:
+            raise ValueError(f"flux_factor={flux_factor!r}: a number in [0, 1]")
         self.data = load_data()
         self.p = sample_parameters(self.data, params, samples=1, spread=0)
         self.days, self.cost_weight = int(days), float(cost_weight)
@@ -505,7 +511,7 @@ class ItalyEpidemicEnv(gym.Env):
 
     def step(self, action):
         d, p = self.data, self.p
-        decided = np.asarray(action, dtype=bool).reshape(1, d.M)
+        decided = self._decisions(action).reshape(1, d.M)
         rho = np.where(self.locked, p["rho"], np.minimum(1.0, 3.0 * p["rho"]))
         cost = float((self.locked * d.cost).sum())
         fluxes = Fluxes(d.flux, self.flux_locked, self.flux_factor)
@@ -523,6 +529,25 @@ class ItalyEpidemicEnv(gym.Env):
             truncated,
             {"day": self.t, "cost": cost, "deaths": deaths},
         )
+
+    def _decisions(self, action) -> np.ndarray:
+        """``action`` as booleans, where it is one of the action space's: M values, each 0 or
+        1 (booleans, integers or floats); else ValueError."""
+        try:
+            a = np.asarray(action)
+            ok = a.shape == (self.data.M,) and (
+                a.dtype == bool
+                or np.issubdtype(a.dtype, np.number)
+                and bool(np.isin(a, (0, 1)).all())
+            )
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(
+                f"action {action!r} is not in the action space MultiBinary({self.data.M}): "
+                f"{self.data.M} values, each 0 or 1"
+            )
+        return a.astype(bool)
 
 
 class ObservationFeedback:
@@ -609,6 +634,22 @@ class Epidemic(Scenario):
             spread=float(e["spread"]),
             cost_terms=int(e["cost_terms"]),
         )
+
+    # memory per Monte Carlo sample, in arrays of (samples, M) float64: a worker draws every
+    # sample's parameters (8 arrays and the hypercube's draws: 10), and a day of the model on
+    # its share holds the state, the next one and their temporaries (50, measured: about 7 kB
+    # a sample for M = 20); the parent keeps each sample's row of samples.csv (400 bytes)
+    PARAMETER_ARRAYS, MODEL_ARRAYS, RECORD_BYTES = 10, 50, 400
+
+    def memory_need(self, cfg: dict, workers: int) -> tuple[int, str]:
+        """The bytes a run of ``cfg`` needs at its peak, with ``workers`` sessions at once, and
+        the key that sets it (``env.samples``), for the runs' memory check."""
+        M = load_data().M
+        n = self.samples if self.spread > 0 else 1
+        sessions = int(cfg["sessions"])
+        share = -(-n // sessions)
+        per_worker = n * self.PARAMETER_ARRAYS * M * 8 + share * self.MODEL_ARRAYS * M * 8
+        return workers * per_worker + n * self.RECORD_BYTES, "env.samples"
 
     def check_agent(self, cfg: dict) -> None:
         declared = of_config(cfg)  # the tutor alone: a policy that needs a tutor
