@@ -14,11 +14,10 @@ from __future__ import annotations
 
 import copy
 import itertools
-import json
 import math
+import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -26,7 +25,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from ctrl_bench import metrics
+from ctrl_bench import io, metrics
 from ctrl_bench.checks import ConfigError
 from ctrl_bench.paths import conf_dir  # the configs, as ctrl_bench.cli finds them
 from ctrl_bench.run.records import GOAL, RETURN
@@ -51,9 +50,20 @@ def load_grid(path: Path) -> dict:
     """The grid file, checked: its keys, one override list per reward, lists of values."""
     path = Path(path)
     try:
-        grid = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise CalibrationError(f"{path}: cannot read the grid ({e})") from None
+        grid = yaml.safe_load(path.read_bytes().decode("utf-8"))
+    except OSError as e:
+        raise CalibrationError(
+            f"{path}: cannot read the grid ({e.strerror or type(e).__name__})"
+        ) from None
+    except UnicodeDecodeError as e:
+        raise CalibrationError(
+            f"{path}: not a grid file (byte {e.start} is not UTF-8 text)"
+        ) from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+        what = getattr(e, "problem", None) or type(e).__name__
+        raise CalibrationError(f"{path}: not YAML ({where}{' '.join(str(what).split())})") from None
     if (
         not isinstance(grid, dict)
         or not set(GRID_KEYS) <= set(grid)
@@ -150,12 +160,11 @@ def config_for(base: dict, grid: dict, point: dict, sessions: int, seed: int, ep
 # --- training ----------------------------------------------------------------------------------
 
 
-def _train(task) -> list[dict]:
+def _train(pid: str, reward: str, spec, progress=None) -> list[dict]:
     """One (point, reward): every session, in this worker; per-session metrics."""
     from ctrl_bench.run import run_session, session_seeds
 
-    pid, reward, spec = task  # built and checked in the parent
-    rows = []
+    rows = []  # spec: built and checked in the parent
     for s, seq in enumerate(session_seeds(spec.seed, spec.sessions)):
         raw = run_session(spec, s, seq)
         out = raw["out"]
@@ -166,7 +175,26 @@ def _train(task) -> list[dict]:
              "sessions": spec.sessions, "episodes": spec.episodes, "steps": spec.steps,
              **learn, "k_s": k_s, "e_s": e_s, "J_greedy": j_g}
         )  # fmt: skip
+        if progress is not None:
+            progress(s, spec.episodes)
     return rows
+
+
+class CalibrationInterrupted(SystemExit):
+    """Ctrl-C or SIGTERM stopped ``calibrate run``: the jobs finished are saved, the line
+    saying so is printed, and the exit code is 130 (a rerun resumes). A SystemExit, so that
+    the command line, which turns only CalibrationError into exit 2, lets it through."""
+
+    def __init__(self, message: str):
+        from ctrl_bench.run.console import EXIT_INTERRUPTED
+
+        super().__init__(EXIT_INTERRUPTED)
+        self.message = message
+
+
+def lock_path(out: Path) -> Path:
+    """The lock file of a calibration CSV: ``.NAME.lock`` beside it."""
+    return Path(out).with_name(f".{Path(out).name}.lock")
 
 
 def run(
@@ -181,10 +209,30 @@ def run(
 ) -> Path:
     """Train every point of the grid (or the points named in ``only``) on every reward and
     append their sessions to the CSV ``out``; (point, reward) pairs already there with the
-    same S, seed and E are skipped (resume). Provenance goes to ``out`` with ``.json``."""
-    from ctrl_bench.config import build_spec
-    from ctrl_bench.run.pool import usable_cores
-    from ctrl_bench.run.provenance import git_commit, machine, package_versions
+    same S, seed and E are skipped (resume). Provenance goes to ``out`` with ``.json``: each
+    invocation, recorded as it starts (``running``) and completed as it ends (``finished``,
+    ``interrupted``, ``failed``; one a SIGKILL ended becomes ``killed``).
+
+    One process writes ``out`` at a time: it holds an OS lock on ``.NAME.lock`` beside it.
+    Ctrl-C and SIGTERM stop the workers with it; the jobs finished are saved, one line says
+    so and the exit code is 130 (:class:`CalibrationInterrupted`).
+
+    :raises CalibrationError: a bad grid, a damaged ``out``, another process writing it
+    """
+    from ctrl_bench.run.pool import sigterm_as_interrupt
+
+    try:
+        with sigterm_as_interrupt():
+            return _run(grid_path, out, sessions, seed, only, jobs, episodes, log)
+    except KeyboardInterrupt:  # before any training: nothing to save
+        message = "interrupted before any training started; rerun the same command to start it"
+        print(f"ctrl-bench: {message}", file=sys.stderr, flush=True)
+        raise CalibrationInterrupted(message) from None
+
+
+def _run(grid_path, out, sessions, seed, only, jobs, episodes, log) -> Path:
+    """:func:`run`, SIGTERM raising KeyboardInterrupt: the grid, the lock, the training."""
+    from ctrl_bench.run.rundir import FileLock, RunDirError
 
     grid = load_grid(grid_path)
     bases = base_configs(grid)
@@ -196,9 +244,31 @@ def run(
             raise CalibrationError(f"point not in {grid_path}: {missing[0]}")
         todo = [by_id[i] for i in only]
     out = Path(out)
+    if out.is_dir():
+        raise CalibrationError(f"--out {out}: is a folder; name a CSV file")
+    lock = FileLock(
+        lock_path(out), sys.argv, str(out), f"--out {out}",
+        "one calibration writes a CSV at a time; wait for it or stop it, or name another --out",
+    )  # fmt: skip
+    try:
+        lock.__enter__()
+    except RunDirError as e:
+        raise CalibrationError(str(e)) from None
+    try:
+        return _run_locked(grid_path, grid, bases, todo, out, sessions, seed, jobs, episodes,
+                           log)  # fmt: skip
+    finally:
+        lock.__exit__(None, None, None)
+
+
+def _run_locked(grid_path, grid, bases, todo, out, sessions, seed, jobs, episodes, log) -> Path:
+    from ctrl_bench.config import build_spec
+    from ctrl_bench.run import pool
+    from ctrl_bench.run.provenance import git_commit, load_record, machine, package_versions
+
     done = set()
     if out.exists():
-        old = pd.read_csv(out)
+        old = read(out)  # every row whole and each (point, reward) complete, or refused
         if len(old):
             first = old.iloc[0]
             e_new = int(episodes if episodes is not None else bases[next(iter(bases))]["episodes"])
@@ -208,14 +278,7 @@ def run(
                     f"{out}: holds S = {held[0]}, seed {held[1]}, E = {held[2]}; this run is "
                     f"S = {sessions}, seed {seed}, E = {e_new} (name another --out)"
                 )
-            counts = old.groupby(["point", "reward"]).size()
-            partial = [k for k, n in counts.items() if n != sessions]
-            if partial:
-                raise CalibrationError(
-                    f"{out}: {partial[0]} has {counts[partial[0]]} sessions, not {sessions} "
-                    "(a damaged file: remove those rows)"
-                )
-            done = set(counts.index)
+            done = set(old.groupby(["point", "reward"]).size().index)
     tasks = []
     for p in todo:
         for reward, base in bases.items():
@@ -230,31 +293,77 @@ def run(
             tasks.append((pid, reward, spec))
     started, t0 = time.strftime("%Y-%m-%dT%H:%M:%S%z"), time.perf_counter()
     commit = git_commit()  # the code that trains, as it is now
-    out.parent.mkdir(parents=True, exist_ok=True)
-    print(f"calibrate: {len(tasks)} (point, reward) jobs to run, {len(done)} done", file=log)
-    n_jobs = jobs or usable_cores()
-    with ProcessPoolExecutor(max_workers=n_jobs) as pool:
-        futures = [pool.submit(_train, t) for t in tasks]
-        for i, f in enumerate(as_completed(futures), start=1):
-            rows = pd.DataFrame(f.result())
-            rows.to_csv(out, mode="a", header=not out.exists(), index=False)
-            if i % 20 == 0 or i == len(tasks):
-                rate = i / (time.perf_counter() - t0)
-                print(
-                    f"calibrate: {i}/{len(tasks)} jobs, {(len(tasks) - i) / rate / 60:.1f} min "
-                    "left",
-                    file=log,
-                    flush=True,
-                )
+    n_jobs = max(1, min(jobs or pool.usable_cores(), len(tasks) or 1))
     prov = out.with_suffix(".json")
-    history = json.loads(prov.read_text()).get("history", []) if prov.exists() else []
-    history.append({"command": sys.argv, "git_commit": commit, "started": started,
-                    "wall_seconds": round(time.perf_counter() - t0, 1), "jobs": len(tasks),
-                    "workers": n_jobs, "machine": machine(),
-                    "versions": package_versions()})  # fmt: skip
-    prov.write_text(json.dumps({"grid": str(grid_path), "sessions": sessions, "seed": seed,
-                                "history": history}, indent=2) + "\n")  # fmt: skip
+    record = load_record(prov) or {}  # a damaged one is kept aside, with a warning
+    history = [
+        {**h, "status": "killed"} if isinstance(h, dict) and h.get("status") == "running" else h
+        for h in record.get("history", [])
+    ]  # under the lock: an invocation still "running" was killed
+    mine = {"status": "running", "command": sys.argv, "git_commit": commit, "started": started,
+            "pid": os.getpid(), "jobs": len(tasks), "workers": n_jobs, "machine": machine(),
+            "versions": package_versions()}  # fmt: skip
+    head = {"grid": str(grid_path), "sessions": sessions, "seed": seed}
+
+    def record_as(status: str, saved: int) -> None:
+        mine.update(status=status, saved=saved, wall_seconds=round(time.perf_counter() - t0, 1))
+        io.write_json(prov, {**head, "history": [*history, mine]})
+
+    try:
+        record_as("running", 0)
+    except io.WriteError as e:
+        raise CalibrationError(str(e)) from None
+    print(f"calibrate: {len(tasks)} (point, reward) jobs to run, {len(done)} done", file=log,
+          flush=True)  # fmt: skip
+    saved = 0
+
+    def keep(rows: list[dict]) -> None:
+        nonlocal saved
+        with pool.signals_held():  # a stop lands after the rows are appended, never mid-row
+            pd.DataFrame(rows).to_csv(out, mode="a", header=not out.exists(), index=False)
+        saved += 1
+        if saved % 20 == 0 or saved == len(tasks):
+            rate = saved / (time.perf_counter() - t0)
+            left = (len(tasks) - saved) / rate / 60
+            print(f"calibrate: {saved}/{len(tasks)} jobs, {left:.1f} min left", file=log,
+                  flush=True)  # fmt: skip
+
+    progress = pool.Progress(len(tasks), 1, "calibrate", quiet=True, log_every=math.inf)
+    rescued: list = []
+    try:
+        try:
+            for rows in pool.imap(_train, tasks, n_jobs, progress, rescued):
+                keep(rows)
+        except BaseException:
+            for rows in rescued:  # finished in a worker as the run was stopped: kept all the same
+                keep(rows)
+            raise
+        finally:
+            progress.close()
+    except KeyboardInterrupt:
+        _best_effort(record_as, "interrupted", saved)
+        message = (
+            f"interrupted: {saved} of {len(tasks)} (point, reward) jobs saved in {out}; rerun "
+            "the same command to resume"
+        )
+        print(f"ctrl-bench: {message}", file=sys.stderr, flush=True)
+        raise CalibrationInterrupted(message) from None
+    except BaseException:
+        _best_effort(record_as, "failed", saved)
+        raise
+    try:
+        record_as("finished", saved)
+    except io.WriteError as e:
+        raise CalibrationError(str(e)) from None
     return out
+
+
+def _best_effort(record_as, status: str, saved: int) -> None:
+    """Record how an invocation ended while it is stopping (a write error is not raised)."""
+    import contextlib
+
+    with contextlib.suppress(OSError):  # io.WriteError is an OSError
+        record_as(status, saved)
 
 
 # --- scoring -----------------------------------------------------------------------------------
@@ -311,15 +420,113 @@ def overrides(grid: dict, pid: str) -> list[str]:
     return out
 
 
+# no metric of a calibration comes near this in size: they are episode and step counts,
+# returns (sums of bounded rewards over the episodes a run can hold) and errors, and the loss
+# squares them (a value near 1e154 overflows it; one near 1e12 already swamps any std). A value
+# beyond it is a damaged row, not a result.
+MAX_MAGNITUDE = 1e12
+RUN_COLUMNS = ("sessions", "seed", "episodes")  # one run of calibrate run: one of each per file
+_MISSING = {"", "nan", "-nan", "na", "null", "none"}  # an empty cell or NaN: a missing value
+
+
 def read(csv: Path) -> pd.DataFrame:
+    """A calibration CSV, checked: every row whole, each metric a finite number of a sane size
+    or missing (empty or NaN), one (S, seed, E) in the file, and each (point, reward) with its
+    S sessions, each once.
+
+    :raises CalibrationError: naming the file, the line or the (point, reward), and why
+    """
+    import csv as csv_module
+    import io as _io
+
     csv = Path(csv)
-    if not csv.exists():
-        raise CalibrationError(f"{csv}: no such file")
-    df = pd.read_csv(csv)
-    need = {"point", "reward", "session", *METRICS}
-    if not need <= set(df.columns):
+    try:
+        text = csv.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise CalibrationError(f"{csv}: no such file") from None
+    except OSError as e:
+        why = e.strerror or type(e).__name__
+        raise CalibrationError(f"{csv}: cannot read it ({why})") from None
+    except UnicodeDecodeError as e:
+        why = f"byte {e.start} is not UTF-8"
+        raise CalibrationError(f"{csv}: not a calibration CSV ({why})") from None
+    reader = csv_module.reader(_io.StringIO(text))
+    try:
+        header = next(reader, [])
+        rows = [(reader.line_num, r) for r in reader if r]
+    except csv_module.Error as e:
+        raise CalibrationError(f"{csv}: line {reader.line_num}: not CSV ({e})") from None
+    need = {"point", "reward", "session", *RUN_COLUMNS, *METRICS}
+    if not need <= set(header):
         raise CalibrationError(f"{csv}: not a calibration CSV (columns {sorted(need)})")
-    return df
+    col = {name: i for i, name in enumerate(header)}
+    runs: set = set()
+    groups: dict = {}
+    for line, r in rows:
+        if len(r) != len(header):
+            raise CalibrationError(
+                f"{csv}: line {line} has {len(r)} fields, the header {len(header)} (a torn or "
+                "damaged row: remove it, or rerun its point)"
+            )
+        for m in METRICS:
+            _check_metric(csv, line, m, r[col[m]])
+        ints = {k: _integer(csv, line, k, r[col[k]]) for k in ("session", *RUN_COLUMNS)}
+        runs.add(tuple(ints[k] for k in RUN_COLUMNS))
+        groups.setdefault((r[col["point"]], r[col["reward"]]), []).append(ints["session"])
+    if len(runs) > 1:
+        shown = "; ".join(f"S = {a}, seed {b}, E = {c}" for a, b, c in sorted(runs)[:2])
+        raise CalibrationError(f"{csv}: holds rows of more than one run ({shown})")
+    declared = next(iter(runs))[0] if runs else 0
+    for (pid, reward), sessions in groups.items():
+        seen: dict = {}
+        for k in sessions:
+            seen[k] = seen.get(k, 0) + 1
+        twice = [k for k, n in seen.items() if n > 1]
+        if twice:
+            raise CalibrationError(
+                f"{csv}: point {pid}, reward {reward}, session {twice[0]} appears "
+                f"{seen[twice[0]]} times (two calibrations on one --out?): keep each row once"
+            )
+        if len(seen) != declared or not set(seen) <= set(range(declared)):
+            n = len(seen)
+            raise CalibrationError(
+                f"{csv}: point {pid}, reward {reward} has {n} session{'s' if n != 1 else ''} "
+                f"({', '.join(map(str, sorted(seen)))}); the sessions column declares "
+                f"{declared} (a damaged file: remove its rows, or rerun it)"
+            )
+    return pd.read_csv(_io.StringIO(text))
+
+
+def _check_metric(csv: Path, line: int, name: str, cell: str) -> None:
+    if cell.strip().lower() in _MISSING:
+        return
+    try:
+        v = float(cell)
+    except ValueError:
+        raise CalibrationError(f"{csv}: line {line}: {name}={cell} is not a number") from None
+    if math.isinf(v):
+        raise CalibrationError(
+            f"{csv}: line {line}: {name}={cell} is not a finite number (a missing value is an "
+            "empty cell or nan)"
+        )
+    if abs(v) > MAX_MAGNITUDE:
+        raise CalibrationError(
+            f"{csv}: line {line}: {name}={cell} is beyond any metric's size "
+            f"(|value| <= {MAX_MAGNITUDE:g}): a damaged row"
+        )
+
+
+def _integer(csv: Path, line: int, name: str, cell: str) -> int:
+    try:
+        v = float(cell)
+        ok = v.is_integer() and v >= 0
+    except ValueError:
+        ok = False
+    if not ok:
+        raise CalibrationError(
+            f"{csv}: line {line}: {name}={cell} is not a count (an integer >= 0)"
+        )
+    return int(v)
 
 
 def _fmt(v, dec=0) -> str:
