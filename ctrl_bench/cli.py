@@ -379,9 +379,10 @@ def _hydra_task(cfg) -> dict | None:
 
         die_with_parent(os.getppid())  # a job of a local sweep ends with the sweep
     command = ["ctrl-bench", "run", *hc.overrides.task]
+    together = set_aside and runner.in_lockstep(spec)
     if multirun:  # a sweep's job starts: its folder and budget, at once (under a pipe too)
-        print(f"{run_dir}: {_budget(spec)}", flush=True)
-    if set_aside and runner.in_lockstep(spec):  # trained with the sweep's others, by the launcher
+        print(f"{run_dir}: {_budget(spec, together)}", flush=True)
+    if together:  # trained with the sweep's others, by the launcher
         # handed back through Hydra's own return path (the job's return_value)
         return {"spec": spec, "run_dir": run_dir, "config": plain, "command": command,
                 "fresh": plain["fresh"]}  # fmt: skip
@@ -393,15 +394,17 @@ def _hydra_task(cfg) -> dict | None:
     return None
 
 
-def _budget(spec) -> str:
-    """A run's budget in a line: S x E x N (and the one session of a cluster's unit)."""
+def _budget(spec, together: bool = False) -> str:
+    """A run's budget in a line: S x E x N (and the one session of a cluster's unit);
+    ``together``: set aside, to train with the sweep's other jobs (the lockstep launcher)."""
 
     def n(count: int, what: str) -> str:
         return f"{count} {what}{'s' * (count != 1)}"
 
     one = f" (session {spec.session} only)" if spec.session is not None else ""
+    what = "set aside to train with the sweep's others" if together else "starts"
     return (
-        f"starts, {n(spec.sessions, 'session')} x {n(spec.episodes, 'episode')} x "
+        f"{what}, {n(spec.sessions, 'session')} x {n(spec.episodes, 'episode')} x "
         f"{n(spec.steps, 'step')}{one}"
     )
 
