@@ -49,4 +49,4 @@ jobs: null
 session: null
 checkpoint_every: 0
 fresh: false
-out: /work/main/runs/claims/herding/ql
+out: /work/claims/runs/claims/herding/ql
