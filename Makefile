@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	# torch first, pinned: its CPU build; anything unpinned pulls a multi-GB CUDA build.
 	$(BIN)/pip install torch==2.13.0
-	$(BIN)/pip install -e '.[dev,ray,docs,video,tb]'
+	$(BIN)/pip install -e '.[dev,ray,docs,video,tb,tune]'
 	touch $(STAMP)
 
 # the suite on TEST_JOBS processes (pytest-xdist; TEST_JOBS=0: in this process alone)
@@ -30,6 +30,7 @@ bench: install
 	$(BIN)/python bench/bench_deep_engine.py
 	$(BIN)/python bench/bench_carracing.py
 	$(BIN)/python bench/bench_epidemic.py
+	$(BIN)/python bench/bench_cli.py
 
 # The fast engines and CT-DQN's overhead of this checkout against commit REV, side by side.
 bench-compare: install
@@ -52,6 +53,7 @@ tables: install
 	bash results/build_tutor_quality.sh
 	bash results/build_epidemic.sh
 	bash results/build_calibration.sh
+	bash results/build_claims.sh
 	$(BIN)/python results/statistics_coverage.py --output results/statistics/coverage.md
 	$(BIN)/python results/statistics_power.py --output results/statistics/power.md
 
