@@ -230,6 +230,8 @@ def test_a_run_older_than_fingerprints_still_resumes(cli, tmp_path):
     cli("run", *TINY, f"out={old}", check=True)
     late = old / "sessions" / "session_0001.npz"
     _strip_fingerprint(late)
+    later = time.time() + 5  # well after the first recorded start (whole seconds: + 1 s slack)
+    os.utime(late, (later, later))
     proc = cli("run", *TINY, f"out={old}")
     assert proc.returncode == 2 and str(late) in _one_line(proc)
 

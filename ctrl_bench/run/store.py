@@ -194,7 +194,8 @@ def unfingerprinted_refusal(path: Path, run_dir: Path) -> str | None:
     if starts:
         first = min(starts)
         try:
-            if path.stat().st_mtime < first:
+            # run.json keeps whole seconds: a file of the same second as the start is older
+            if path.stat().st_mtime < first + 1.0:
                 return None
         except OSError:
             return None  # gone meanwhile: nothing is taken from it
