@@ -43,7 +43,8 @@ for study in $STUDIES; do
     table5_7_gym) timed $study $BIN/ctrl-bench run -m experiment=table5_7 engine=gym sessions=10 \
         seed=105 session=0,1,2,3,4,5,6,7,8,9 row=dqn,ctdqn_0.05 out=$R/table5_7_gym ;;
     tutor_quality) timed $study $BIN/ctrl-bench run experiment=tutor_quality \
-        hydra/launcher=lockstep sessions=10 seed=105 out=$R/tutor_quality ;;
+        hydra/launcher=lockstep sessions=10 seed=105 checkpoint_every=100 \
+        out=$R/tutor_quality ;;  # checkpoints: RULES.md section 7, 2026-12-21
     tutors_lander) timed $study $BIN/ctrl-bench run -m env=lunar algo=tutor sessions=1 \
         episodes=100 seed=105 tutor=lunar,lunar_vertical_0.5,lunar_vertical_0.25,lunar_heuristic \
         out=$R/tutors_lander ;;
