@@ -81,3 +81,30 @@ def scenario(name: str, **env):
 
     shown = {k: str(v).lower() if isinstance(v, bool) else v for k, v in env.items()}
     return build(compose([f"env={name}", *(f"env.{k}={v}" for k, v in shown.items())], False))
+
+
+class Finished:
+    """What a command run in this process left: its exit code, stdout and stderr."""
+
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+@pytest.fixture
+def in_process_cli(capsys):
+    """``ctrl-bench`` in this process (no interpreter start-up per call): ``call(*args,
+    check=False)`` returns a :class:`Finished`, as :func:`run_cli`'s process does."""
+    from ctrl_bench import cli as cli_mod
+
+    def call(*args, check=False):
+        capsys.readouterr()
+        try:
+            code = cli_mod.main([str(a) for a in args]) or 0
+        except SystemExit as e:
+            code = e.code
+        out, err = capsys.readouterr()
+        if check and code != 0:
+            raise AssertionError(f"ctrl-bench {' '.join(map(str, args))} failed:\n{err}")
+        return Finished(code, out, err)
+
+    return call

@@ -77,27 +77,10 @@ def _popen(args, **kw):
     )
 
 
-class _Done:
-    def __init__(self, returncode, stdout, stderr):
-        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
-
-
 @pytest.fixture
-def cli(capsys):
-    """``ctrl-bench`` in this process (no interpreter start-up per call), like conftest's."""
-
-    def call(*args, check=False):
-        capsys.readouterr()
-        try:
-            code = cli_mod.main([str(a) for a in args]) or 0
-        except SystemExit as e:
-            code = e.code
-        out, err = capsys.readouterr()
-        if check and code != 0:
-            raise AssertionError(f"ctrl-bench {' '.join(map(str, args))} failed:\n{err}")
-        return _Done(code, out, err)
-
-    return call
+def cli(in_process_cli):
+    """``ctrl-bench`` in this process (conftest's in_process_cli)."""
+    return in_process_cli
 
 
 # --- 1. sweeps over keys that change records ---------------------------------------------------
