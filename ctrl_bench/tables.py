@@ -159,12 +159,7 @@ def build_spec(table: str, spec: TableSpec, runs: list[Run], root: Path) -> pd.D
     for key, df in groups.items():
         algo, omega = key
         for col, _header, _dec in spec.columns:
-            values = values_of(df, col)
-            mean, std, n = stats.mean_std(values)
-            p = None
             compared = base is not None and key != (spec.baseline, None) and col in base
-            if compared:
-                p = stats.welch_p(values, values_of(base, col))
             pap = paper[(paper["algorithm"] == algo_label(algo)) & (paper["metric"] == col)]
             if omega is None:
                 pap = pap[pap["omega"].isna()]
@@ -175,14 +170,7 @@ def build_spec(table: str, spec: TableSpec, runs: list[Run], root: Path) -> pd.D
                     "row": row_label(key),
                     "algorithm": algo,
                     "omega": omega,
-                    "metric": col,
-                    "n": n,
-                    "sessions": len(df),
-                    "mean": mean,
-                    "std": std,
-                    "p_value": p,
-                    "significant": p is not None and p < ALPHA,
-                    **intervals(col, df, base if compared else None),
+                    **metric_cells(col, df, base if compared else None),
                     "thesis_printed": bool(len(pap)),
                     "thesis_mean": pap["mean"].iloc[0] if len(pap) else None,
                     "thesis_std": pap["std"].iloc[0] if len(pap) else None,
@@ -190,6 +178,17 @@ def build_spec(table: str, spec: TableSpec, runs: list[Run], root: Path) -> pd.D
                 }
             )
     return thesis_power(pd.DataFrame(lines), (spec.baseline, None))
+
+
+def metric_cells(col: str, df: pd.DataFrame, base: pd.DataFrame | None) -> dict:
+    """A row's cells of metric ``col`` in a tidy table, in their column order: the metric, its
+    sessions with a value and in all, mean, std, Welch's p against the baseline's sessions
+    ``base`` (None: the baseline row, or none) and whether p < ALPHA, then :func:`intervals`."""
+    values = values_of(df, col)
+    mean, std, n = stats.mean_std(values)
+    p = stats.welch_p(values, values_of(base, col)) if base is not None else None
+    return {"metric": col, "n": n, "sessions": len(df), "mean": mean, "std": std, "p_value": p,
+            "significant": p is not None and p < ALPHA, **intervals(col, df, base)}  # fmt: skip
 
 
 def intervals(col: str, df: pd.DataFrame, base: pd.DataFrame | None) -> dict:

@@ -15,7 +15,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, alive, descendants
 
 from ctrl_bench import __version__, io
 from ctrl_bench import cli as cli_mod
@@ -39,31 +39,6 @@ def _wait_for(path: Path, proc, timeout=120.0):
         assert proc.poll() is None, "the run ended before it could be interrupted"
         assert time.monotonic() - t0 < timeout, f"{path} never appeared"
         time.sleep(0.05)
-
-
-def _children(pid: int) -> list[int]:
-    """Every descendant of ``pid`` (from /proc)."""
-    kids: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        kids.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    out, todo = [], [pid]
-    while todo:
-        for c in kids.get(todo.pop(), []):
-            out.append(c)
-            todo.append(c)
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"  # a zombie has ended; only its exit status waits to be read
 
 
 def _popen(args, **kw):
@@ -428,7 +403,7 @@ def test_sigterm_stops_every_worker_and_the_rerun_resumes(cli, tmp_path):
     out = tmp_path / "stopped"
     proc = _popen([*args, f"out={out}"])
     _wait_for(out / "sessions" / "session_0000.npz", proc)
-    kids = _children(proc.pid)
+    kids = descendants(proc.pid)
     assert kids, "a parallel run has worker processes"
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
@@ -438,7 +413,7 @@ def test_sigterm_stops_every_worker_and_the_rerun_resumes(cli, tmp_path):
     assert re.search(r"interrupted: [12] sessions? saved", line), line
     assert "rerun the same command" in line
     time.sleep(0.5)
-    assert not [k for k in kids if _alive(k)], "worker processes outlived the run"
+    assert not [k for k in kids if alive(k)], "worker processes outlived the run"
     assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
     cli(*args, f"out={out}", check=True)
     cli(*args, f"out={tmp_path}/whole", check=True)
@@ -460,13 +435,13 @@ def test_ctrl_c_on_the_terminal_prints_one_line_and_exits_130(tmp_path):
                   preexec_fn=_sigint_as_on_a_terminal)  # fmt: skip
     _wait_for(out / "run.json", proc)
     time.sleep(0.5)  # the workers are starting: Ctrl-C must not reach them
-    kids = _children(proc.pid)
+    kids = descendants(proc.pid)
     os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole group
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
     assert "interrupted:" in _one_line(err)
     time.sleep(0.5)
-    assert not [k for k in kids if _alive(k)]
+    assert not [k for k in kids if alive(k)]
 
 
 def test_a_killed_parent_takes_its_workers_with_it(tmp_path):
@@ -476,19 +451,19 @@ def test_a_killed_parent_takes_its_workers_with_it(tmp_path):
     proc = _popen(["run", *longer, "sessions=2", "jobs=2", f"out={out}"])
     _wait_for(out / "run.json", proc)
     t0 = time.monotonic()
-    kids = _children(proc.pid)
+    kids = descendants(proc.pid)
     while not kids and time.monotonic() - t0 < 30:  # the workers start
         time.sleep(0.1)
-        kids = _children(proc.pid)
+        kids = descendants(proc.pid)
     time.sleep(1.0)
-    kids = _children(proc.pid)
+    kids = descendants(proc.pid)
     assert kids and proc.poll() is None
     proc.kill()
     proc.communicate(timeout=30)
     t0 = time.monotonic()
-    while [k for k in kids if _alive(k)] and time.monotonic() - t0 < 10:
+    while [k for k in kids if alive(k)] and time.monotonic() - t0 < 10:
         time.sleep(0.1)
-    assert not [k for k in kids if _alive(k)], "workers outlived a SIGKILLed parent"
+    assert not [k for k in kids if alive(k)], "workers outlived a SIGKILLed parent"
 
 
 # --- 9. unbounded and unchecked input ----------------------------------------------------------

@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from conftest import ROOT, run_cli
+from conftest import ROOT, alive, descendants, run_cli
 
 from ctrl_bench import calibrate
 from ctrl_bench import cli as cli_mod
@@ -71,30 +71,6 @@ def _popen(args):
         stderr=subprocess.PIPE,
         text=True,
     )
-
-
-def _children(pid: int) -> list[int]:
-    kids: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        kids.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    out, todo = [], [pid]
-    while todo:
-        for c in kids.get(todo.pop(), []):
-            out.append(c)
-            todo.append(c)
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 def _wait_for_line(proc, text: str, timeout=120.0) -> str:
@@ -230,11 +206,11 @@ def test_sigterm_stops_a_calibration_and_its_workers_and_it_stays_in_the_history
     proc = _popen(args)
     _wait_for_line(proc, "jobs to run")
     t0 = time.monotonic()
-    while len(kids := [k for k in _children(proc.pid) if _alive(k)]) < 2:
+    while len(kids := [k for k in descendants(proc.pid) if alive(k)]) < 2:
         assert proc.poll() is None and time.monotonic() - t0 < 60, "no workers started"
         time.sleep(0.1)
     time.sleep(1.0)
-    kids = _children(proc.pid)
+    kids = descendants(proc.pid)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
@@ -242,7 +218,7 @@ def test_sigterm_stops_a_calibration_and_its_workers_and_it_stays_in_the_history
     assert re.search(r"interrupted: \d of 4 \(point, reward\) jobs saved in ", line), line
     assert "rerun the same command" in line
     time.sleep(0.5)
-    assert not [k for k in kids if _alive(k)], "calibration workers outlived the run"
+    assert not [k for k in kids if alive(k)], "calibration workers outlived the run"
     history = json.loads(out.with_suffix(".json").read_text())["history"]
     assert history[-1]["status"] == "interrupted" and history[-1]["command"][-4:] == [
         "--sessions", "2", "--jobs", "2"]  # fmt: skip

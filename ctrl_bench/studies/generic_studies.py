@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ctrl_bench import plots, stats, tables
+from ctrl_bench import plots, tables
 from ctrl_bench.agents import catalog
 from ctrl_bench.results import Run, TableError, find_runs, row_key, row_label, row_order
 from ctrl_bench.studies.base import Figure, Options, Study
@@ -78,12 +78,7 @@ def build_study(
     for key in order:
         df = groups[key]
         for col, _header, _dec, kind in STUDY_METRICS:
-            values = tables.values_of(df, col)
-            mean, std, n = stats.mean_std(values)
-            p = None
             ref = groups[base_key] if key != base_key else None
-            if ref is not None:
-                p = stats.welch_p(values, tables.values_of(ref, col))
             lines.append(
                 {
                     "env": env[1] if env[1] is not None else env[0],
@@ -92,14 +87,7 @@ def build_study(
                     "omega": key[1],
                     "baseline": key == base_key,
                     "kind": kind,
-                    "metric": col,
-                    "n": n,
-                    "sessions": len(df),
-                    "mean": mean,
-                    "std": std,
-                    "p_value": p,
-                    "significant": p is not None and p < tables.ALPHA,
-                    **tables.intervals(col, df, ref),
+                    **tables.metric_cells(col, df, ref),
                 }
             )
     tidy = pd.DataFrame(lines)
